@@ -1,0 +1,26 @@
+# Everything runs from a local virtual environment that `make` creates on first use.
+PYTHON ?= python3
+VENV   ?= .venv
+PY     := $(VENV)/bin/python
+# CPU runs of MJX need XLA's fusion emitters off (DESIGN.md: exponential compile/run time).
+export XLA_FLAGS := $(XLA_FLAGS) --xla_cpu_use_fusion_emitters=false
+
+.PHONY: install test bench clean
+
+$(VENV)/.installed: pyproject.toml requirements-lock.txt
+	$(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install -q --upgrade pip
+	$(PY) -m pip install -q -r requirements-lock.txt
+	$(PY) -m pip install -q --no-deps -e .
+	touch $@
+
+install: $(VENV)/.installed
+
+test: install
+	$(PY) -m pytest -q tests
+
+bench: install
+	$(PY) -m snake_mjx.bench --out bench.json
+
+clean:
+	rm -rf $(VENV) .pytest_cache

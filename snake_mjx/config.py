@@ -1,0 +1,170 @@
+"""All configuration in one place: the paper's numbers as defaults, each with its source.
+
+"Paper" is Tamura and Kamegawa, Front. Robot. AI 10 (2023), doi 10.3389/frobt.2023.1138019.
+Where the paper is silent the value is this project's choice; the comment says why.
+Every dataclass is frozen so a config can be hashed, compared and used as a static jit argument.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+GRAVITY = 9.81  # m/s^2, MuJoCo's default |g|.
+
+
+@dataclasses.dataclass(frozen=True)
+class RobotConfig:
+    """The snake robot of Sec. 2.1 (Figure 1)."""
+
+    n_links: int = 15  # Sec. 2.1: 15 tactile sensors, one per link.
+    joint_spacing: float = 0.09  # m, Sec. 2.1 "distance between joints".
+    diameter: float = 0.09  # m, Sec. 2.1 (outer circumference of the tactile sensor).
+    total_mass: float = 12.3  # kg, Sec. 2.1.
+    joint_range_deg: float = 81.9  # deg, Sec. 2.1.1, limited by contact of adjacent links.
+    max_torque: float = 8.4  # N m, Sec. 2.1.1.
+    max_speed_deg: float = 360.0  # deg/s, Sec. 2.1.1.
+    friction: float = 1.0  # Sec. 2.2: ODE's default, set on robot and floor.
+
+    @property
+    def n_joints(self) -> int:
+        return self.n_links - 1
+
+    @property
+    def radius(self) -> float:
+        return self.diameter / 2
+
+    @property
+    def length(self) -> float:
+        """Total length, 1.35 m in Sec. 2.1."""
+        return self.n_links * self.joint_spacing
+
+    @property
+    def link_mass(self) -> float:
+        return self.total_mass / self.n_links
+
+    @property
+    def joint_range(self) -> float:
+        """Joint range in radians (symmetric)."""
+        return math.radians(self.joint_range_deg)
+
+    @property
+    def max_speed(self) -> float:
+        """Joint speed limit in rad/s."""
+        return math.radians(self.max_speed_deg)
+
+
+@dataclasses.dataclass(frozen=True)
+class ServoConfig:
+    """Joint servo emulating CoppeliaSim 4.2's built-in position control (Sec. 2.1.1).
+
+    CoppeliaSim with P = 1, I = D = 0 asks the joint motor for the velocity
+    `P * error / dyn_dt`, clamped to the speed limit, and the ODE motor reaches it within one
+    dynamics step using at most the torque limit. We build the same thing in MuJoCo as a
+    torque-bounded velocity constraint: a fixed tendon `q_joint - q_ref` with frictionloss equal
+    to the torque limit, where `q_ref` is a heavy reference DOF whose velocity is set to the
+    commanded velocity each step. The constraint solver then finds the torque (never above the
+    limit) that makes the joint follow the commanded velocity, like ODE's motor does.
+    """
+
+    p_gain: float = 1.0  # Sec. 2.1.1: p = 1.0, I = D = 0.
+    # CoppeliaSim 4.2's default dynamics step (5 ms): the `dt` in its `error * P / dt`.
+    control_dt: float = 0.005
+    # Time constant of the soft velocity constraint (MuJoCo solreffriction); 2 x the 2 ms
+    # physics step, the smallest MuJoCo treats as safe, so it is as stiff as ODE's motor allows.
+    constraint_timeconst: float = 0.004
+    # Inertia of each reference DOF: large against any joint-space inertia of the robot
+    # (< 2 kg m^2), so the servo's reaction does not change the commanded velocity.
+    reference_armature: float = 1.0e4
+
+
+@dataclasses.dataclass(frozen=True)
+class FloorConfig:
+    """The floor of Sec. 2.2: a field of spring-mass-damper blocks, or the hard floor.
+
+    K = S E / L (Eq. 1) and C = 2 sqrt(M K) (critical damping, Sec. 2.2) are derived, so a
+    stiffness sweep only changes `youngs_modulus`.
+    """
+
+    kind: str = "soft"  # "soft" (Sec. 2.2) or "hard" (Sec. 5.1: no vertical motion).
+    youngs_modulus: float = 8.75e3  # Pa, Sec. 2.2 (a mattress, Inoue and Yamada 2016).
+    thickness: float = 0.06  # m, L in Sec. 2.2; thickness at rest under gravity.
+    block_area: float = 4.0e-4  # m^2, S in Sec. 2.2 -> a 2 cm grid.
+    block_mass: float = 8.54e-3  # kg, M in Sec. 2.2.
+    sphere_diameter: float = 0.02  # m, Sec. 2.2 (Figure 4).
+    friction: float = 1.0  # Sec. 2.2.
+    # --- near-robot block pool (our choice; DESIGN.md "Soft floor") ---
+    # Candidate cells per link: a window x window square of world cells around the link centre.
+    # 9 cells (18 cm) covers every cell within R + r + margin of a 9 cm link at any yaw.
+    window: int = 9
+    # Block slots per link. Cells owned by a link and within reach are put in its slots,
+    # nearest first; the count that did not fit is reported as `overflow` (tests keep it 0).
+    slots_per_link: int = 36
+    # A cell joins the pool when its resting sphere is within R + r + capture_margin of the
+    # link's axis, so a block is in place before the robot reaches it.
+    capture_margin: float = 0.012
+
+    def __post_init__(self):
+        if self.kind not in ("soft", "hard"):
+            raise ValueError(f"floor kind must be 'soft' or 'hard', got {self.kind!r}")
+        for name in ("youngs_modulus", "thickness", "block_area", "block_mass", "sphere_diameter"):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"floor {name} must be positive, got {getattr(self, name)}")
+        if self.friction < 0:
+            raise ValueError(f"floor friction must be >= 0, got {self.friction}")
+
+    @property
+    def cell_size(self) -> float:
+        """Grid pitch: blocks are S = cell_size^2 squares laid without gaps (Sec. 2.2)."""
+        return math.sqrt(self.block_area)
+
+    @property
+    def sphere_radius(self) -> float:
+        return self.sphere_diameter / 2
+
+    @property
+    def spring_constant(self) -> float:
+        """K = S E / L, Eq. 1 (58.33 N/m with the paper's numbers)."""
+        return self.block_area * self.youngs_modulus / self.thickness
+
+    @property
+    def damping(self) -> float:
+        """C = 2 sqrt(M K), critical damping (Sec. 2.2): 1.41 N s/m."""
+        return 2.0 * math.sqrt(self.block_mass * self.spring_constant)
+
+    @property
+    def surface_height(self) -> float:
+        """Height of the floor's top surface at rest: L, the thickness under gravity."""
+        return self.thickness
+
+
+@dataclasses.dataclass(frozen=True)
+class SimConfig:
+    """MuJoCo numerics (the paper used CoppeliaSim + ODE; these are our choices)."""
+
+    timestep: float = 0.002  # s; halving it changes results < 5% (tests/test_physics.py).
+    solver: str = "CG"  # CG uses MJX's sparse mass matrix; Newton factorises nv x nv.
+    iterations: int = 8
+    ls_iterations: int = 8
+    tolerance: float = 1e-6
+    cone: str = "pyramidal"
+    # 0 disables MJX's contact cap (every pair's contact is kept).
+    max_contact_points: int = 0
+
+    def __post_init__(self):
+        if not self.timestep > 0:
+            raise ValueError(f"timestep must be positive, got {self.timestep}")
+        if self.solver not in ("CG", "Newton"):
+            raise ValueError(f"solver must be CG or Newton, got {self.solver!r}")
+        if self.cone not in ("pyramidal", "elliptic"):
+            raise ValueError(f"cone must be pyramidal or elliptic, got {self.cone!r}")
+
+
+@dataclasses.dataclass(frozen=True)
+class ModelConfig:
+    """Everything that fixes the compiled model."""
+
+    robot: RobotConfig = RobotConfig()
+    servo: ServoConfig = ServoConfig()
+    floor: FloorConfig = FloorConfig()
+    sim: SimConfig = SimConfig()

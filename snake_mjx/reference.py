@@ -1,0 +1,87 @@
+"""The reference the near-robot floor is checked against: plain MuJoCo (C) on a static field.
+
+The same robot, servos and numerics as `model.py`, on a large rectangle of real blocks, one per
+world cell, with MuJoCo's own collision detection (robot geoms collide with blocks only). This is
+what the paper's simulator would do if it generated the whole floor; DESIGN.md asks every
+near-robot scheme to agree with it in sinkage, support force and a short rollout.
+"""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+
+from snake_mjx.config import ModelConfig
+from snake_mjx.model import Layout, block_body_xml, make_layout, options_xml, robot_xml, servo_tendons_xml
+
+
+def build_reference_mjcf(
+    cfg: ModelConfig, x_range=(-0.9, 0.9), y_range=(-0.4, 0.4)
+) -> str:
+    """MJCF of the robot on a full field of blocks covering x_range x y_range (metres)."""
+    if cfg.floor.kind != "soft":
+        raise ValueError("the reference field is a soft floor")
+    pitch, rest_z = cfg.floor.cell_size, cfg.floor.surface_height - cfg.floor.sphere_radius
+    ix = np.arange(int(np.ceil(x_range[0] / pitch)), int(np.floor(x_range[1] / pitch)) + 1)
+    iy = np.arange(int(np.ceil(y_range[0] / pitch)), int(np.floor(y_range[1] / pitch)) + 1)
+    fr = max(cfg.robot.friction, cfg.floor.friction)
+    out = ['<mujoco model="snake_mjx_reference">', *options_xml(cfg)]
+    # robot: contype 1; blocks: conaffinity 1; so robot-block collide, block-block and robot-robot
+    # do not (as in the MJX model, which has no self-collision).
+    out.append(
+        f'  <default><geom contype="0" conaffinity="1" condim="3" friction="{fr} 0.005 0.0001"/></default>'
+    )
+    out.append("  <worldbody>")
+    for i in ix:
+        for j in iy:
+            out.append(block_body_xml(cfg, f"{i}_{j}", (i * pitch, j * pitch, rest_z)))
+    out += robot_xml(cfg, capsule_attrs='contype="1" conaffinity="0"')
+    out.append("  </worldbody>")
+    out += servo_tendons_xml(cfg)
+    out.append("</mujoco>")
+    return "\n".join(out)
+
+
+def build_reference_model(cfg: ModelConfig, **extent) -> tuple[mujoco.MjModel, Layout]:
+    m = mujoco.MjModel.from_xml_string(build_reference_mjcf(cfg, **extent))
+    hard = ModelConfig(robot=cfg.robot, servo=cfg.servo, sim=cfg.sim,
+                       floor=type(cfg.floor)(**{**cfg.floor.__dict__, "kind": "hard"}))
+    return m, make_layout(m, hard)  # robot indices only; the field is not a slot pool
+
+
+def block_joint_ids(m: mujoco.MjModel) -> np.ndarray:
+    return np.array([j for j in range(m.njnt) if m.joint(j).name.startswith("block_")])
+
+
+def link_contact_force_c(m: mujoco.MjModel, d: mujoco.MjData, layout: Layout) -> np.ndarray:
+    """(n_links, 3) resultant world-frame contact force on each link, from mj_contactForce."""
+    out = np.zeros((layout.n_links, 3))
+    link_of_geom = {int(g): i for i, g in enumerate(layout.link_geom)}
+    f6 = np.zeros(6)
+    for c in range(d.ncon):
+        con = d.contact[c]
+        mujoco.mj_contactForce(m, d, c, f6)
+        world = con.frame.reshape(3, 3).T @ f6[:3]  # force on geom2, world frame
+        if int(con.geom2) in link_of_geom:
+            out[link_of_geom[int(con.geom2)]] += world
+        elif int(con.geom1) in link_of_geom:
+            out[link_of_geom[int(con.geom1)]] -= world
+    return out
+
+
+def tactile_c(m: mujoco.MjModel, d: mujoco.MjData, layout: Layout) -> np.ndarray:
+    f = link_contact_force_c(m, d, layout)
+    rot = d.xmat[layout.link_body].reshape(-1, 3, 3)
+    local = np.einsum("nji,nj->ni", rot, f)
+    return np.hypot(local[:, 1], local[:, 2])
+
+
+def servo_step_c(cfg: ModelConfig, layout: Layout, m: mujoco.MjModel, d: mujoco.MjData,
+                 joint_target: np.ndarray) -> None:
+    """The same servo law as `Simulator.servo_velocity`, then one mj_step."""
+    rob, servo = cfg.robot, cfg.servo
+    target = np.clip(joint_target, -rob.joint_range, rob.joint_range)
+    err = target - d.qpos[layout.joint_qpos]
+    d.qvel[layout.servo_ref_dof] = np.clip(servo.p_gain * err / servo.control_dt,
+                                           -rob.max_speed, rob.max_speed)
+    mujoco.mj_step(m, d)

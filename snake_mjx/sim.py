@@ -1,0 +1,153 @@
+"""One physics step of the robot on its floor, batched-friendly: servo -> block pool -> mjx.step.
+
+`Simulator` holds what is static (the compiled MuJoCo model, its MJX copy, index layout, block
+pool); `SimState` is the pytree that changes. Per-member floor numbers (`FloorParams`) enter
+through `model_for(params)`, a pure function, so a batch can hold many floors in one program.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple, Optional
+
+import jax
+import jax.numpy as jnp
+import mujoco
+import numpy as np
+from mujoco import mjx
+
+from snake_mjx.config import ModelConfig
+from snake_mjx.floor import FloorParams, Pool, PoolState, apply_floor_params, floor_params
+from snake_mjx.model import Layout, build_model
+
+
+class SimState(NamedTuple):
+    data: mjx.Data
+    pool: Optional[PoolState]  # None on the hard floor
+
+
+class Simulator:
+    """Static simulation context for one ModelConfig."""
+
+    def __init__(self, cfg: ModelConfig):
+        self.cfg = cfg
+        self.mj_model, self.layout = build_model(cfg)
+        self.mx = mjx.put_model(self.mj_model, impl="jax")
+        self.pool: Optional[Pool] = (
+            Pool(self.layout, cfg.floor, cfg.robot) if cfg.floor.kind == "soft" else None
+        )
+        self.default_params = floor_params(cfg.floor, cfg.robot)
+
+    # ---- pure functions -------------------------------------------------------------------
+    def model_for(self, params: FloorParams) -> mjx.Model:
+        """The MJX model with this member's floor numbers."""
+        return apply_floor_params(self.mx, self.layout, params)
+
+    def init(self, mx: mjx.Model, qpos: Optional[jax.Array] = None) -> SimState:
+        """The straight robot at rest on the floor's resting surface (or at `qpos`)."""
+        d = mjx.make_data(mx)
+        if qpos is not None:
+            d = d.replace(qpos=qpos)
+        pool = None
+        if self.pool is not None:
+            d = mjx.kinematics(mx, d)
+            d, pool = self.pool.update(d, self.pool.init())
+            d = mjx.forward(self.pool.place(mx, pool), d)
+        return SimState(d, pool)
+
+    def servo_velocity(self, d: mjx.Data, joint_target: jax.Array) -> jax.Array:
+        """CoppeliaSim's P-only position control: v = P * error / dyn_dt, clamped (Sec. 2.1.1)."""
+        rob, servo = self.cfg.robot, self.cfg.servo
+        target = jnp.clip(joint_target, -rob.joint_range, rob.joint_range)
+        error = target - d.qpos[self.layout.joint_qpos]
+        return jnp.clip(servo.p_gain * error / servo.control_dt, -rob.max_speed, rob.max_speed)
+
+    def step(self, mx: mjx.Model, state: SimState, joint_target: jax.Array) -> SimState:
+        """Advance one physics step with the servos driving towards `joint_target` (rad)."""
+        d = state.data
+        v_cmd = self.servo_velocity(d, joint_target)
+        d = d.replace(qvel=d.qvel.at[self.layout.servo_ref_dof].set(v_cmd))
+        pool = state.pool
+        if self.pool is not None:
+            d, pool = self.pool.update(d, pool)
+            mx = self.pool.place(mx, pool)
+        d = mjx.step(mx, d)
+        return SimState(d, pool)
+
+
+def applied_joint_torque(layout: Layout, d: mjx.Data) -> jax.Array:
+    """(n_joints,) torque each servo applied in the last step (the tau_i of Eq. 8).
+
+    The servo is a fixed tendon `q_joint - q_ref` with bounded frictionloss; its constraint
+    force acts as +f on the joint and -f on the reference DOF, which nothing else touches.
+    """
+    return -d.qfrc_constraint[layout.servo_ref_dof]
+
+
+def robot_com(layout: Layout, m: mjx.Model, d: mjx.Data) -> jax.Array:
+    """Centre of mass of the robot's links (world, (3,))."""
+    mass = m.body_mass[layout.link_body]
+    return jnp.sum(d.xipos[layout.link_body] * mass[:, None], 0) / jnp.sum(mass)
+
+
+def mujoco_data(sim: Simulator) -> mujoco.MjData:
+    """A plain-MuJoCo MjData of the same model (for references and checks)."""
+    return mujoco.MjData(sim.mj_model)
+
+
+class StepTrace(NamedTuple):
+    """Per-step signals recorded by `Simulator.run` (each with a leading time axis)."""
+
+    com: jax.Array  # (3,) robot centre of mass
+    link_pos: jax.Array  # (n_links, 3)
+    tactile: jax.Array  # (n_links,) s_i
+    joint_pos: jax.Array  # (n_joints,)
+    joint_vel: jax.Array  # (n_joints,)
+    torque: jax.Array  # (n_joints,) applied servo torque
+    support_force: jax.Array  # () total vertical contact force on the robot
+
+
+def trace_of(sim: "Simulator", mx: mjx.Model, d: mjx.Data) -> StepTrace:
+    from snake_mjx.sensors import link_contact_force, tactile  # local: sensors imports model only
+
+    lay = sim.layout
+    return StepTrace(
+        com=robot_com(lay, mx, d),
+        link_pos=d.xpos[lay.link_body],
+        tactile=tactile(mx, d, lay),
+        joint_pos=d.qpos[lay.joint_qpos],
+        joint_vel=d.qvel[lay.joint_dof],
+        torque=applied_joint_torque(lay, d),
+        support_force=link_contact_force(mx, d, lay)[:, 2].sum(),
+    )
+
+
+def run_targets(sim: "Simulator", mx: mjx.Model, state: SimState, targets: jax.Array):
+    """Step through joint targets (T, n_joints) with `lax.scan`; returns (state, StepTrace)."""
+
+    def body(s, target):
+        s = sim.step(mx, s, target)
+        return s, trace_of(sim, mx, s.data)
+
+    return jax.lax.scan(body, state, targets)
+
+
+class ChunkRunner:
+    """A jitted `run_targets` over fixed-length chunks, so one compilation serves any horizon.
+
+    `run(mx, state, targets)` splits targets (T, n_joints) into chunks of `chunk` steps (T must
+    be a multiple of `chunk`) and concatenates the traces on the host.
+    """
+
+    def __init__(self, sim: "Simulator", chunk: int):
+        self.sim, self.chunk = sim, chunk
+        self._run = jax.jit(lambda mx, s, t: run_targets(sim, mx, s, t))
+
+    def run(self, mx: mjx.Model, state: SimState, targets) -> tuple[SimState, StepTrace]:
+        targets = jnp.asarray(targets, jnp.float32)
+        if targets.shape[0] % self.chunk:
+            raise ValueError(f"{targets.shape[0]} steps is not a multiple of chunk {self.chunk}")
+        traces = []
+        for k in range(0, targets.shape[0], self.chunk):
+            state, tr = self._run(mx, state, targets[k : k + self.chunk])
+            traces.append(jax.device_get(tr))
+        return state, jax.tree.map(lambda *x: np.concatenate(x), *traces)

@@ -1,0 +1,75 @@
+"""Shared, compiled-once fixtures. Everything here runs on CPU and small but real models."""
+
+import snake_mjx  # noqa: F401  (sets XLA_FLAGS before jax is imported)
+
+import mujoco
+import numpy as np
+import pytest
+
+from snake_mjx.config import FloorConfig, ModelConfig, SimConfig
+from snake_mjx.reference import build_reference_model, servo_step_c, tactile_c
+from snake_mjx.scripted import sidewinding_targets
+from snake_mjx.sim import ChunkRunner, Simulator
+
+CHUNK = 250  # steps per jitted chunk (0.5 s at dt = 2 ms)
+SETTLE_STEPS = 750  # 1.5 s: blocks (time constant 12 ms) and robot are at rest long before
+MOTION_STEPS = 1500  # 3 s of the scripted sidewinding pattern
+
+
+class Bundle:
+    def __init__(self, cfg: ModelConfig, chunk: int = CHUNK):
+        self.cfg = cfg
+        self.sim = Simulator(cfg)
+        self.mx = self.sim.model_for(self.sim.default_params)
+        self.runner = ChunkRunner(self.sim, chunk)
+
+    def run(self, targets, mx=None, state=None):
+        mx = self.mx if mx is None else mx
+        state = self.sim.init(mx) if state is None else state
+        return self.runner.run(mx, state, targets)
+
+
+@pytest.fixture(scope="session")
+def soft():
+    return Bundle(ModelConfig())
+
+
+@pytest.fixture(scope="session")
+def hard():
+    return Bundle(ModelConfig(floor=FloorConfig(kind="hard")))
+
+
+@pytest.fixture(scope="session")
+def soft_fine():
+    """The soft floor at half the time step, for step-size convergence."""
+    return Bundle(ModelConfig(sim=SimConfig(timestep=0.001)), chunk=2 * CHUNK)
+
+
+def reference_run(cfg: ModelConfig, targets: np.ndarray, **extent):
+    """Plain MuJoCo (C) on the full static field; returns per-step com, tactile and the model."""
+    m, lay = build_reference_model(cfg, **extent)
+    d = mujoco.MjData(m)
+    mass = m.body_mass[lay.link_body]
+    com, tac = [], []
+    for target in targets:
+        servo_step_c(cfg, lay, m, d, target)
+        com.append(d.xipos[lay.link_body].T @ mass / mass.sum())
+        tac.append(tactile_c(m, d, lay))
+    return np.array(com), np.array(tac), m, d, lay
+
+
+@pytest.fixture(scope="session")
+def motion_targets():
+    return sidewinding_targets(MOTION_STEPS, ModelConfig().sim.timestep)
+
+
+@pytest.fixture(scope="session")
+def reference_static():
+    cfg = ModelConfig()
+    zeros = np.zeros((SETTLE_STEPS, cfg.robot.n_joints), np.float32)
+    return reference_run(cfg, zeros)
+
+
+@pytest.fixture(scope="session")
+def reference_motion(motion_targets):
+    return reference_run(ModelConfig(), motion_targets, x_range=(-1.0, 1.0), y_range=(-0.9, 0.5))

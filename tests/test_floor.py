@@ -1,0 +1,144 @@
+"""Issue 2, shows 2-4 and 6: the near-robot soft floor against plain MuJoCo on a full field.
+
+The reference (`snake_mjx.reference`) is the same robot on a static field of real blocks, one per
+2 cm cell, at least 1.6 m x 0.6 m, simulated by MuJoCo's C engine with its own collision search.
+"""
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from conftest import MOTION_STEPS, SETTLE_STEPS
+from snake_mjx.config import GRAVITY, ModelConfig
+from snake_mjx.scripted import sidewinding_targets
+
+CFG = ModelConfig()
+WEIGHT = CFG.robot.total_mass * GRAVITY
+START_Z = CFG.floor.surface_height + CFG.robot.radius  # robot axis height at first touch
+PRESSED = 5e-4  # m: a block compressed more than this is in the footprint
+
+
+@pytest.fixture(scope="module")
+def soft_static(soft):
+    zeros = np.zeros((SETTLE_STEPS, 14), np.float32)
+    return soft.run(zeros)
+
+
+def test_static_support_force_equals_weight(soft, soft_static):
+    state, tr = soft_static
+    d, lay = state.data, soft.sim.layout
+    # contact force carried by the robot, averaged over the last 0.1 s
+    assert tr.support_force[-50:].mean() == pytest.approx(WEIGHT, rel=0.02)
+    # and the springs: sum of K * compression over all blocks (their own weight is preloaded)
+    q = np.asarray(d.qpos[lay.block_qpos])
+    spring_total = -(CFG.floor.spring_constant * q).sum()
+    assert spring_total == pytest.approx(WEIGHT, rel=0.02)
+    assert int(state.pool.overflow) == 0
+
+
+def test_static_sinkage_and_footprint_match_full_field(soft, soft_static, reference_static):
+    state, tr = soft_static
+    com_ref, _, m_ref, d_ref, _ = reference_static
+    sink = START_Z - tr.com[-1, 2]
+    sink_ref = START_Z - com_ref[-1, 2]
+    assert sink > 0.005  # it really sinks (about 1.4 cm)
+    assert sink == pytest.approx(sink_ref, rel=0.10)
+
+    q = np.asarray(state.data.qpos[soft.sim.layout.block_qpos])
+    footprint = int(((q < -PRESSED) & np.asarray(state.pool.active)).sum())
+    block_q = d_ref.qpos[[m_ref.jnt_qposadr[j] for j in range(m_ref.njnt) if m_ref.joint(j).name.startswith("block_")]]
+    footprint_ref = int((block_q < -PRESSED).sum())
+    assert footprint_ref > 100
+    assert footprint == pytest.approx(footprint_ref, rel=0.10)
+    # the full field carries the same weight (the reference itself is sane)
+    assert -(CFG.floor.spring_constant * block_q).sum() == pytest.approx(WEIGHT, rel=0.02)
+
+
+def test_scripted_motion_matches_full_field(soft, motion_targets, reference_motion):
+    """3 s of the same sidewinding pattern: COM path within 10% of its length.
+
+    Sensor metric: for every link, the Pearson correlation of s_i(t) between the two simulators
+    is at least 0.9, and its time average agrees within 10%.
+    """
+    state, tr = soft.run(motion_targets)
+    com_ref, tac_ref, *_ = reference_motion
+    path = np.linalg.norm(np.diff(com_ref[:, :2], axis=0), axis=1).sum()
+    assert path > 0.3  # the pattern really propels the robot
+    deviation = np.linalg.norm(tr.com[:, :2] - com_ref[:, :2], axis=1).max()
+    assert deviation < 0.10 * path
+    for i in range(15):
+        r = np.corrcoef(tr.tactile[:, i], tac_ref[:, i])[0, 1]
+        assert r > 0.9, (i, r)
+        assert tr.tactile[:, i].mean() == pytest.approx(tac_ref[:, i].mean(), rel=0.10)
+    assert int(state.pool.overflow) == 0
+    assert int(state.pool.entered_in_contact) == 0
+
+
+def _duplicate_cells(pool):
+    """Number of active slots whose world cell is also held by another active slot."""
+    key = pool.cell[..., 0].ravel() * 1_000_003 + pool.cell[..., 1].ravel()
+    key = jnp.where(pool.active.ravel(), key, jnp.arange(key.size) + 2**30)
+    key = jnp.sort(key)
+    return jnp.sum(key[1:] == key[:-1])
+
+
+def test_dragged_two_metres_stays_on_single_blocks(soft):
+    """Towed 2 m diagonally across the floor at 1 m/s: never falls through, never outruns its
+    blocks, and every world cell it touches is one block."""
+    from snake_mjx.sim import trace_of
+
+    sim, mx, lay = soft.sim, soft.mx, soft.sim.layout
+    direction = jnp.asarray([np.cos(0.5), -np.sin(0.5), 0.0])
+    speed, gain = 1.0, 40.0  # tow rope: F = gain * (v_target - v_root) per link, clipped
+    limit = 3.0 * CFG.robot.link_mass * GRAVITY
+
+    def body(s, _):
+        v = s.data.qvel[lay.root_dof : lay.root_dof + 3]
+        tow = jnp.clip(gain * (speed * direction - v).at[2].set(0.0), -limit, limit)
+        xfrc = s.data.xfrc_applied.at[lay.link_body, :3].set(tow)
+        s = s._replace(data=s.data.replace(xfrc_applied=xfrc))
+        s = sim.step(mx, s, jnp.zeros(14))
+        tr = trace_of(sim, mx, s.data)
+        return s, (tr.com, tr.support_force, _duplicate_cells(s.pool))
+
+    run = jax.jit(lambda s: jax.lax.scan(body, s, None, length=250))
+    state = sim.init(mx)
+    start = np.asarray(state.data.xipos[lay.link_body].mean(0))
+    coms, support, dups = [], [], []
+    for _ in range(20):
+        state, (c, f, dup) = run(state)
+        coms.append(c), support.append(f), dups.append(dup)
+        if np.linalg.norm(np.asarray(c[-1, :2]) - start[:2]) > 2.0:
+            break
+    com, support, dups = (np.concatenate(x) for x in (coms, support, dups))
+    assert np.isfinite(com).all()
+    travelled = np.linalg.norm(com[-1, :2] - start[:2])
+    assert travelled > 2.0
+    heading = (com[-1, :2] - start[:2]) / travelled
+    assert heading @ np.asarray(direction[:2]) > 0.95
+    assert int(dups.max()) == 0
+    assert int(state.pool.overflow) == 0
+    assert int(state.pool.entered_in_contact) == 0
+    # never falls through: the robot stays within a few cm of its resting height
+    assert com[:, 2].min() > START_Z - 0.04
+    # and it is carried by blocks all the way (after the first 50 ms of touch-down)
+    assert support[25:].min() > 0.5 * WEIGHT
+
+
+def test_step_size_convergence(soft, soft_fine):
+    """Halving dt (2 ms -> 1 ms) changes sinkage and a 2 s rollout's displacement by < 5%."""
+    results = {}
+    for name, bundle in (("coarse", soft), ("fine", soft_fine)):
+        dt = bundle.cfg.sim.timestep
+        n_settle = int(round(1.5 / dt))
+        _, tr = bundle.run(np.zeros((n_settle, 14), np.float32))
+        sink = START_Z - tr.com[-1, 2]
+        n_move = int(round(2.0 / dt))
+        _, tr = bundle.run(sidewinding_targets(n_move, dt))
+        disp = np.linalg.norm(tr.com[-1, :2] - tr.com[0, :2])
+        results[name] = (sink, disp)
+    (s1, d1), (s2, d2) = results["coarse"], results["fine"]
+    assert d1 > 0.2
+    assert s1 == pytest.approx(s2, rel=0.05)
+    assert d1 == pytest.approx(d2, rel=0.05)
