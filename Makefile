@@ -2,8 +2,6 @@
 PYTHON ?= python3
 VENV   ?= .venv
 PY     := $(VENV)/bin/python
-# CPU runs of MJX need XLA's fusion emitters off (DESIGN.md: exponential compile/run time).
-export XLA_FLAGS := $(XLA_FLAGS) --xla_cpu_use_fusion_emitters=false
 
 .PHONY: install test bench clean
 

@@ -142,11 +142,15 @@ class FloorConfig:
 class SimConfig:
     """MuJoCo numerics (the paper used CoppeliaSim + ODE; these are our choices)."""
 
-    timestep: float = 0.002  # s; halving it changes results < 5% (tests/test_physics.py).
-    solver: str = "CG"  # CG uses MJX's sparse mass matrix; Newton factorises nv x nv.
-    iterations: int = 8
-    ls_iterations: int = 8
-    tolerance: float = 1e-6
+    timestep: float = 0.002  # s; halving it changes results < 5% (tests/test_floor.py).
+    # Newton: with CG (8 iterations) the unconverged contact forces made the same individual
+    # diverge between a batch of 1 and of 8 within 10 steps (tactile 15 N apart), a sensitivity
+    # the GA would see as noise; 4 Newton iterations keep them within 1e-3 N over 1 s.
+    # Newton factorises a dense nv x nv matrix (nv = 574 on the soft floor): 4x the CPU cost.
+    solver: str = "Newton"
+    iterations: int = 4
+    ls_iterations: int = 6
+    tolerance: float = 1e-10  # never met in float32: every step runs all iterations (no jumps)
     cone: str = "pyramidal"
     # 0 disables MJX's contact cap (every pair's contact is kept).
     max_contact_points: int = 0
@@ -158,6 +162,51 @@ class SimConfig:
             raise ValueError(f"solver must be CG or Newton, got {self.solver!r}")
         if self.cone not in ("pyramidal", "elliptic"):
             raise ValueError(f"cone must be pyramidal or elliptic, got {self.cone!r}")
+
+
+@dataclasses.dataclass(frozen=True)
+class CPGConfig:
+    """Internal parameters of every Matsuoka oscillator (Appendix A, Eq. 9).
+
+    The paper's values (its Figure 7, from Tamura et al. 2020) are not public. We choose them from
+    Matsuoka's (1985, 1987) conditions for a stable limit cycle of a flexor/extensor pair,
+    1 + tau/tau' < w_fe < 1 + beta (here 1.5 < 3 < 7), with tau' = 2 tau (the usual ratio) and:
+    - beta = 6, w_fe = 3: strong self-inhibition keeps the excitatory chain of Figure 6 from
+      amplifying along the body; with the paper's Table 1 weights (feedback off) the joint
+      amplitudes settle between 0.3 and 0.95 rad, inside the +-1.43 rad range (with beta = 2.5,
+      w_fe = 2 they grow to 2.7 rad at the tail);
+    - tau = 0.19 s: a period of about 1 s, a typical sidewinding frequency for a 1.35 m snake;
+    - u0 = 1: the network is positively homogeneous in (u, v, u0) without feedback, so u0 sets
+      the amplitude scale, and with it how strong the tactile feedback is relative to the drive.
+    tests/test_cpg.py checks the cycle against a float64 integration.
+    """
+
+    beta: float = 6.0  # adaptation (self-inhibition) gain
+    w_fe: float = 3.0  # mutual inhibition between flexor and extensor
+    tau: float = 0.19  # s, membrane time constant
+    tau_prime: float = 0.38  # s, adaptation time constant
+    u0: float = 1.0  # tonic drive from the upper centre (constant, Sec. 3)
+    init_noise: float = 0.01  # std of the seeded perturbation of the initial state (our choice)
+
+
+@dataclasses.dataclass(frozen=True)
+class ObjectiveConfig:
+    """The objective f = A / V + B * P (Eqs. 4-8, Sec. 5.1)."""
+
+    A: float = 100.0  # weight of the speed term, Sec. 5.1
+    B: float = 1.0  # weight of the power term, Sec. 5.1
+    duration: float = 30.0  # s, T in Sec. 5.1
+    supply_voltage: float = 12.0  # V, E_v in Eq. 7 (Sec. 4.1.2)
+    current_per_torque: float = 0.6548  # A/(N m), lambda in Eq. 8
+    # Before t = 0 the robot settles for this long with the CPG held and joints straight, so that
+    # the sinkage into a soft floor is not counted as travel (our choice; the paper is silent).
+    settle_time: float = 0.25
+
+    def __post_init__(self):
+        if not self.duration > 0:
+            raise ValueError(f"duration must be positive, got {self.duration}")
+        if self.settle_time < 0:
+            raise ValueError(f"settle_time must be >= 0, got {self.settle_time}")
 
 
 @dataclasses.dataclass(frozen=True)

@@ -144,6 +144,9 @@ class ChunkRunner:
 
     def run(self, mx: mjx.Model, state: SimState, targets) -> tuple[SimState, StepTrace]:
         targets = jnp.asarray(targets, jnp.float32)
+        # Commit the state to the device: jit keys its cache on committed-ness, so a fresh
+        # (uncommitted) state would compile the chunk twice, once for it and once for its output.
+        state = jax.device_put(state, jax.devices()[0])
         if targets.shape[0] % self.chunk:
             raise ValueError(f"{targets.shape[0]} steps is not a multiple of chunk {self.chunk}")
         traces = []

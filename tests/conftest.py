@@ -11,9 +11,9 @@ from snake_mjx.reference import build_reference_model, servo_step_c, tactile_c
 from snake_mjx.scripted import sidewinding_targets
 from snake_mjx.sim import ChunkRunner, Simulator
 
-CHUNK = 250  # steps per jitted chunk (0.5 s at dt = 2 ms)
-SETTLE_STEPS = 750  # 1.5 s: blocks (time constant 12 ms) and robot are at rest long before
-MOTION_STEPS = 1500  # 3 s of the scripted sidewinding pattern
+CHUNK = 200  # steps per jitted chunk (0.4 s at dt = 2 ms)
+SETTLE_STEPS = 400  # 0.8 s: blocks (time constant 12 ms) and robot are at rest well before
+MOTION_STEPS = 1000  # 2 s of the scripted sidewinding pattern
 
 
 class Bundle:

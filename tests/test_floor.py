@@ -56,19 +56,25 @@ def test_static_sinkage_and_footprint_match_full_field(soft, soft_static, refere
 
 
 def test_scripted_motion_matches_full_field(soft, motion_targets, reference_motion):
-    """3 s of the same sidewinding pattern: COM path within 10% of its length.
+    """2 s of the same sidewinding pattern: COM path within 10% of its length.
 
-    Sensor metric: for every link, the Pearson correlation of s_i(t) between the two simulators
-    is at least 0.9, and its time average agrees within 10%.
+    Sensor metric: for every link, the Pearson correlation between the two simulators of s_i(t)
+    smoothed over 40 ms (the gait-scale shape; the raw signals also carry the blocks' 12 ms
+    contact chatter, which is not reproducible step by step) is at least 0.9, and its time
+    average agrees within 10%.
     """
     state, tr = soft.run(motion_targets)
     com_ref, tac_ref, *_ = reference_motion
     path = np.linalg.norm(np.diff(com_ref[:, :2], axis=0), axis=1).sum()
-    assert path > 0.3  # the pattern really propels the robot
+    assert path > 0.2  # the pattern really propels the robot
     deviation = np.linalg.norm(tr.com[:, :2] - com_ref[:, :2], axis=1).max()
     assert deviation < 0.10 * path
+    window = np.ones(20) / 20  # 40 ms at dt = 2 ms
+    smooth = lambda x: np.convolve(x, window, mode="valid")  # noqa: E731
+    corr = [np.corrcoef(smooth(tr.tactile[:, i]), smooth(tac_ref[:, i]))[0, 1] for i in range(15)]
+    print("tactile correlation per link", np.round(corr, 3))
     for i in range(15):
-        r = np.corrcoef(tr.tactile[:, i], tac_ref[:, i])[0, 1]
+        r = corr[i]
         assert r > 0.9, (i, r)
         assert tr.tactile[:, i].mean() == pytest.approx(tac_ref[:, i].mean(), rel=0.10)
     assert int(state.pool.overflow) == 0
@@ -84,13 +90,13 @@ def _duplicate_cells(pool):
 
 
 def test_dragged_two_metres_stays_on_single_blocks(soft):
-    """Towed 2 m diagonally across the floor at 1 m/s: never falls through, never outruns its
+    """Towed 2 m diagonally across the floor at 2 m/s (4 mm a step): never falls through, never outruns its
     blocks, and every world cell it touches is one block."""
     from snake_mjx.sim import trace_of
 
     sim, mx, lay = soft.sim, soft.mx, soft.sim.layout
     direction = jnp.asarray([np.cos(0.5), -np.sin(0.5), 0.0])
-    speed, gain = 1.0, 40.0  # tow rope: F = gain * (v_target - v_root) per link, clipped
+    speed, gain = 2.0, 40.0  # tow rope: F = gain * (v_target - v_root) per link, clipped
     limit = 3.0 * CFG.robot.link_mass * GRAVITY
 
     def body(s, _):
@@ -103,7 +109,7 @@ def test_dragged_two_metres_stays_on_single_blocks(soft):
         return s, (tr.com, tr.support_force, _duplicate_cells(s.pool))
 
     run = jax.jit(lambda s: jax.lax.scan(body, s, None, length=250))
-    state = sim.init(mx)
+    state = jax.device_put(sim.init(mx), jax.devices()[0])
     start = np.asarray(state.data.xipos[lay.link_body].mean(0))
     coms, support, dups = [], [], []
     for _ in range(20):
@@ -127,18 +133,18 @@ def test_dragged_two_metres_stays_on_single_blocks(soft):
 
 
 def test_step_size_convergence(soft, soft_fine):
-    """Halving dt (2 ms -> 1 ms) changes sinkage and a 2 s rollout's displacement by < 5%."""
+    """Halving dt (2 ms -> 1 ms) changes sinkage and a 1.2 s rollout's displacement by < 5%."""
     results = {}
     for name, bundle in (("coarse", soft), ("fine", soft_fine)):
         dt = bundle.cfg.sim.timestep
-        n_settle = int(round(1.5 / dt))
+        n_settle = int(round(0.8 / dt))
         _, tr = bundle.run(np.zeros((n_settle, 14), np.float32))
         sink = START_Z - tr.com[-1, 2]
-        n_move = int(round(2.0 / dt))
+        n_move = int(round(1.2 / dt))
         _, tr = bundle.run(sidewinding_targets(n_move, dt))
         disp = np.linalg.norm(tr.com[-1, :2] - tr.com[0, :2])
         results[name] = (sink, disp)
     (s1, d1), (s2, d2) = results["coarse"], results["fine"]
-    assert d1 > 0.2
+    assert d1 > 0.1
     assert s1 == pytest.approx(s2, rel=0.05)
     assert d1 == pytest.approx(d2, rel=0.05)

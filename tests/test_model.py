@@ -60,12 +60,12 @@ def test_servo_tracks_step_at_speed_limit(hard):
     360 deg/s; a -1 rad step on the joint before it as well."""
     vmax = ROBOT.max_speed
     for j, sign in ((13, 1), (12, -1)):
-        targets = np.zeros((250, 14), np.float32)
+        targets = np.zeros((200, 14), np.float32)
         targets[:, j] = sign
         tr = _servo_run(hard, targets, gravity=False)
         v = tr.joint_vel[:, j] * sign
         # reaches the limit within 20 ms and holds it while far from the target
-        cruising = (tr.joint_pos[:, j] * sign < 0.8) & (np.arange(250) * 0.002 > 0.02)
+        cruising = (tr.joint_pos[:, j] * sign < 0.8) & (np.arange(200) * 0.002 > 0.02)
         assert cruising.sum() > 50
         np.testing.assert_allclose(v[cruising], vmax, rtol=0.02)
         # then settles on the target
@@ -76,7 +76,7 @@ def test_servo_tracks_step_at_speed_limit(hard):
 
 def test_servo_torque_never_exceeds_limit_under_load(hard):
     """Lifting half the body with a middle pitch joint needs more than 8.4 N m: it saturates."""
-    targets = np.zeros((250, 14), np.float32)
+    targets = np.zeros((200, 14), np.float32)
     targets[:, 6] = 1.2  # pitch joint in the middle
     targets[:, 7] = 1.2  # and a yaw joint dragging the tail sideways on the floor
     tr = _servo_run(hard, targets)

@@ -1,0 +1,242 @@
+"""`python -m snake_mjx.bench`: physics throughput of the batched MJX step vs plain MuJoCo (C).
+
+Prints a table and writes JSON. MJX: env-steps/s of `vmap(Simulator.step)` inside a jitted
+`lax.scan`, for each floor and batch size, driven by the scripted sidewinding pattern so that
+contacts change as in a real gait; peak device memory where the backend reports it. C: the same
+robot and servo in plain MuJoCo, one process per CPU core, on the hard floor (the same MJCF) and on
+the soft floor as a CPU user would build it (a full static field of blocks, `reference.py`).
+"""
+
+from __future__ import annotations
+
+import snake_mjx  # noqa: F401  (XLA flags before jax)
+
+import argparse
+import datetime
+import json
+import multiprocessing as mp
+import os
+import platform
+import time
+
+import numpy as np
+
+
+def _device_info() -> dict:
+    import jax
+
+    dev = jax.devices()[0]
+    return {"platform": dev.platform, "device": getattr(dev, "device_kind", str(dev)),
+            "n_devices": jax.device_count(), "jax": jax.__version__}
+
+
+def bench_mjx(floor: str, batch: int, steps: int, solver: str = "CG", **floor_kw) -> dict:
+    import jax
+    import jax.numpy as jnp
+
+    from snake_mjx.config import FloorConfig, ModelConfig, SimConfig
+    from snake_mjx.scripted import sidewinding_targets
+    from snake_mjx.sim import Simulator
+
+    mcp = floor_kw.pop("max_contact_points", 0)
+    cfg = ModelConfig(floor=FloorConfig(kind=floor, **floor_kw),
+                      sim=SimConfig(solver=solver, max_contact_points=mcp))
+    sim = Simulator(cfg)
+    mx = sim.model_for(sim.default_params)
+    targets = jnp.asarray(sidewinding_targets(2 * steps, cfg.sim.timestep))
+    state = jax.device_put(jax.vmap(lambda _: sim.init(mx))(jnp.arange(batch)), jax.devices()[0])
+
+    @jax.jit
+    def run(state, targets):
+        def body(s, t):
+            return jax.vmap(lambda si: sim.step(mx, si, t))(s), None
+
+        return jax.lax.scan(body, state, targets)[0]
+
+    t0 = time.perf_counter()
+    state = jax.block_until_ready(run(state, targets[:steps]))
+    compile_s = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    state = jax.block_until_ready(run(state, targets[steps:]))
+    run_s = time.perf_counter() - t0
+    finite = bool(jnp.all(jnp.isfinite(state.data.qpos)))
+    mem = None
+    try:
+        stats = jax.devices()[0].memory_stats() or {}
+        mem = stats.get("peak_bytes_in_use")
+    except Exception:  # noqa: BLE001 - not every backend reports memory
+        pass
+    return {"engine": "mjx", "floor": floor, "solver": solver, "batch": batch, "steps": steps,
+            "max_contact_points": mcp, "slots_per_link": cfg.floor.slots_per_link,
+            "nv": int(sim.mj_model.nv), "nefc": int(state.data._impl.efc_J.shape[-2]),
+            "first_call_s": compile_s, "run_s": run_s, "env_steps_per_s": batch * steps / run_s,
+            "step_latency_ms": run_s / steps * 1e3, "peak_bytes": mem, "finite": finite}
+
+
+def bench_rollout(floor: str, population: int, duration: float, solver: str = "Newton") -> dict:
+    """Full rollouts (CPG + physics + fitness) of a population in one device call."""
+    import jax
+    import jax.numpy as jnp
+
+    from snake_mjx.config import FloorConfig, ModelConfig, ObjectiveConfig, SimConfig
+    from snake_mjx.rollout import Rollout
+    from snake_mjx.sim import Simulator
+
+    sim = Simulator(ModelConfig(floor=FloorConfig(kind=floor), sim=SimConfig(solver=solver)))
+    ro = Rollout(sim, objective=ObjectiveConfig(duration=duration))
+    key = jax.random.PRNGKey(0)
+    lo = jnp.array([0.0] * 6 + [-0.2] * 4)
+    params = lo + (jnp.array([2.0] * 6 + [0.2] * 4) - lo) * jax.random.uniform(key, (population, 10))
+    keys = jax.random.split(key, population)
+    fn = jax.jit(lambda p, k: ro.population(p, k))
+    t0 = time.perf_counter()
+    jax.block_until_ready(fn(params, keys))
+    first = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    score = jax.block_until_ready(fn(params, keys))
+    run_s = time.perf_counter() - t0
+    mem = None
+    try:
+        mem = (jax.devices()[0].memory_stats() or {}).get("peak_bytes_in_use")
+    except Exception:  # noqa: BLE001
+        pass
+    n_steps = ro.n_steps + ro.n_settle
+    return {"engine": "mjx-rollout", "floor": floor, "solver": solver, "population": population,
+            "duration": duration, "first_call_s": first, "generation_s": run_s,
+            "rollouts_per_s": population / run_s, "step_latency_ms": run_s / n_steps * 1e3,
+            "peak_bytes": mem, "diverged": int(jnp.sum(score.diverged))}
+
+
+def _c_rollout_worker(args) -> float:
+    floor, duration = args
+    import jax
+
+    from snake_mjx.config import CPGConfig, FloorConfig, ModelConfig
+    from snake_mjx.model import build_model
+    from snake_mjx.reference import build_reference_model, cpg_rollout_c
+    from snake_mjx.rollout import Rollout  # noqa: F401  (same settle/step counts)
+
+    jax.config.update("jax_platforms", "cpu")
+    cfg = ModelConfig(floor=FloorConfig(kind=floor))
+    m, lay = build_model(cfg) if floor == "hard" else build_reference_model(cfg)
+    n = int(round(duration / cfg.sim.timestep))
+    params = [0.912, 0.0518, 0.0186, 0.871, 1.40, 0.915, 0.0065, 0.0426, 0.0171, 0.0185]
+    t0 = time.perf_counter()
+    cpg_rollout_c(cfg, m, lay, params, jax.random.PRNGKey(0), CPGConfig(), 0, n)
+    return time.perf_counter() - t0
+
+
+def bench_c_rollout(floor: str, duration: float, processes: int, full_duration: float = 30.0) -> dict:
+    """The same controller in plain MuJoCo, one process per core; scaled to T = full_duration."""
+    ctx = mp.get_context("spawn")
+    with ctx.Pool(processes) as pool:
+        secs = pool.map(_c_rollout_worker, [(floor, duration)] * processes)
+    per_rollout = float(np.mean(secs)) * full_duration / duration
+    return {"engine": "mujoco-c-rollout", "floor": floor, "processes": processes,
+            "measured_duration": duration, "s_per_30s_rollout": per_rollout,
+            "rollouts_per_s": processes / per_rollout}
+
+
+def _c_worker(args) -> tuple[int, float]:
+    floor, steps = args
+    import mujoco
+
+    from snake_mjx.config import FloorConfig, ModelConfig
+    from snake_mjx.model import build_model
+    from snake_mjx.reference import build_reference_model, servo_step_c
+    from snake_mjx.scripted import sidewinding_targets
+
+    cfg = ModelConfig(floor=FloorConfig(kind=floor))
+    m, lay = build_model(cfg) if floor == "hard" else build_reference_model(cfg)
+    d = mujoco.MjData(m)
+    targets = sidewinding_targets(steps, cfg.sim.timestep)
+    t0 = time.perf_counter()
+    for t in targets:
+        servo_step_c(cfg, lay, m, d, t)
+    return steps, time.perf_counter() - t0
+
+
+def bench_c(floor: str, steps: int, processes: int) -> dict:
+    ctx = mp.get_context("spawn")
+    t0 = time.perf_counter()
+    with ctx.Pool(processes) as pool:
+        res = pool.map(_c_worker, [(floor, steps)] * processes)
+    wall = time.perf_counter() - t0
+    per_proc = [s / t for s, t in res]
+    return {"engine": "mujoco-c", "floor": floor, "processes": processes, "steps": steps,
+            "steps_per_s_per_process": float(np.mean(per_proc)),
+            "env_steps_per_s": float(np.sum(per_proc)), "wall_s_incl_startup": wall,
+            "model": "same MJCF" if floor == "hard" else "full static field 1.8 m x 0.8 m"}
+
+
+def main(argv=None) -> None:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--floors", default="hard,soft")
+    p.add_argument("--solvers", default="Newton,CG", help="the first also serves --rollouts")
+    p.add_argument("--batches", default="64,256,1024,4096,8192", help="'' to skip step timing")
+    p.add_argument("--steps", type=int, default=200, help="timed steps per MJX measurement")
+    p.add_argument("--c-steps", type=int, default=2000, help="steps per C process")
+    p.add_argument("--processes", type=int, default=os.cpu_count())
+    p.add_argument("--no-c", action="store_true")
+    p.add_argument("--max-contact-points", type=int, default=0, help="MJX contact cap (0: none)")
+    p.add_argument("--slots-per-link", type=int, default=36, help="soft-floor block slots per link")
+    p.add_argument("--rollouts", default="", help="populations for full-rollout timing, e.g. 64,256")
+    p.add_argument("--duration", type=float, default=30.0, help="rollout length for --rollouts")
+    p.add_argument("--c-duration", type=float, default=2.0, help="C rollout length (scaled to 30 s)")
+    p.add_argument("--out", default="bench.json")
+    a = p.parse_args(argv)
+    floors = a.floors.split(",")
+    info = {"date": datetime.date.today().isoformat(), "host": platform.node(),
+            "cpus": os.cpu_count(), **_device_info()}
+    results = []
+    print(f"# {info}", flush=True)
+    print(f"# max_contact_points={a.max_contact_points} slots_per_link={a.slots_per_link}")
+    print(f"{'engine':9} {'floor':5} {'solver':6} {'batch':>6} {'env-steps/s':>12} {'step ms':>8} "
+          f"{'first s':>8} {'peak GB':>8}")
+    for floor in floors:
+        for pop in [int(x) for x in a.rollouts.split(",") if x]:
+            try:
+                r = bench_rollout(floor, pop, a.duration, a.solvers.split(",")[0])
+                print(f"rollout   {floor:5} {r['solver']:6} {pop:6d} {r['rollouts_per_s']:9.2f} rollouts/s "
+                      f"{r['generation_s']:8.2f} s/gen ({a.duration:g} s) step {r['step_latency_ms']:.2f} ms "
+                      f"first {r['first_call_s']:.0f} s peak {(r['peak_bytes'] or 0) / 1e9:.1f} GB", flush=True)
+            except Exception as e:  # noqa: BLE001
+                r = {"engine": "mjx-rollout", "floor": floor, "population": pop, "error": f"{type(e).__name__}: {str(e)[:200]}"}
+                print(f"rollout   {floor:5} {pop:6d} {r['error'][:80]}", flush=True)
+            results.append(r)
+        if a.rollouts and not a.no_c:
+            r = bench_c_rollout(floor, a.c_duration, a.processes, a.duration)
+            results.append(r)
+            print(f"c-rollout {floor:5} {a.processes}p {r['rollouts_per_s']:9.3f} rollouts/s "
+                  f"({r['s_per_30s_rollout']:.1f} s per {a.duration:g} s rollout per process)", flush=True)
+        for solver in a.solvers.split(","):
+            for b in [int(x) for x in a.batches.split(",") if x]:
+                try:
+                    kw = {"max_contact_points": a.max_contact_points}
+                    if floor == "soft":
+                        kw["slots_per_link"] = a.slots_per_link
+                    r = bench_mjx(floor, b, a.steps, solver, **kw)
+                except Exception as e:  # noqa: BLE001 - e.g. out of memory at the largest batch
+                    r = {"engine": "mjx", "floor": floor, "solver": solver, "batch": b,
+                         "error": f"{type(e).__name__}: {str(e)[:200]}"}
+                results.append(r)
+                if "error" in r:
+                    print(f"{'mjx':9} {floor:5} {solver:6} {b:6d} {r['error'][:60]}", flush=True)
+                else:
+                    gb = (r["peak_bytes"] or 0) / 1e9
+                    print(f"{'mjx':9} {floor:5} {solver:6} {b:6d} {r['env_steps_per_s']:12.0f} "
+                          f"{r['step_latency_ms']:8.2f} {r['first_call_s']:8.1f} {gb:8.2f}", flush=True)
+                with open(a.out, "w") as f:  # keep what is measured so far
+                    json.dump({"info": info, "results": results}, f, indent=2)
+        if a.batches and not a.no_c:
+            r = bench_c(floor, a.c_steps, a.processes)
+            results.append(r)
+            print(f"{'mujoco-c':9} {floor:5} {a.processes:5d}p {r['env_steps_per_s']:12.0f} "
+                  f"({r['steps_per_s_per_process']:.0f}/process, {r['model']})", flush=True)
+    with open(a.out, "w") as f:
+        json.dump({"info": info, "results": results}, f, indent=2)
+    print(f"wrote {a.out}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,120 @@
+"""The Matsuoka CPG network of Sec. 3 (Figure 6) and Appendix A (Eq. 9).
+
+CPG 0 is CPG_top; CPG k+1 drives joint k (even joints pitch, odd joints yaw). Each CPG is a
+flexor/extensor pair with membrane states u, adaptation states v and outputs y = max(0, u); its
+output y^e - y^f is the joint target (Sec. 3: theta_i = y_i). Excitatory connections go up to two
+CPGs ahead, flexor to flexor and extensor to extensor:
+
+    top -> joint 0 (pitch): W_t-p        top -> joint 1 (yaw): W_t-y
+    pitch k -> yaw k+1: W_p-y            pitch k -> pitch k+2: W_p-p
+    yaw k -> pitch k+1: W_y-p            yaw k -> yaw k+2: W_y-y
+
+Tactile feedback (Eq. 2) enters both neurons of joint k's CPG equally:
+Feed_k = F_front * s_k + F_back * s_(k+1), with (F_p-f, F_p-b) for pitch and (F_y-f, F_y-b) for yaw.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from snake_mjx.config import CPGConfig
+
+# Eq. 3: the searched parameter vector a, in this order.
+PARAM_NAMES = ("W_t-p", "W_t-y", "W_p-y", "W_p-p", "W_y-p", "W_y-y", "F_p-f", "F_p-b", "F_y-f", "F_y-b")
+N_PARAMS = len(PARAM_NAMES)
+
+
+class CPGState(NamedTuple):
+    u: jax.Array  # (n_cpg, 2) membrane potential, [:, 0] flexor, [:, 1] extensor
+    v: jax.Array  # (n_cpg, 2) adaptation
+
+
+class Network(NamedTuple):
+    """Weights of one individual, as matrices (pure data, vmappable)."""
+
+    w: jax.Array  # (n_cpg, n_cpg): w[j, i] is the weight from CPG j to CPG i
+    feedback: jax.Array  # (n_cpg, n_links): Feed_i = feedback[i] @ s
+
+
+def _xp(x):
+    """numpy for numpy inputs, jax.numpy otherwise: the same equations serve the float64 host
+    reference (plain-MuJoCo baseline) and the device rollout."""
+    return np if isinstance(x, (np.ndarray, np.generic, float, int)) else jnp
+
+
+def wiring(n_joints: int = 14) -> tuple[np.ndarray, np.ndarray]:
+    """0/1 selection tensors (10, n_cpg, n_cpg) and (10, n_cpg, n_links) of Figure 6 and Eq. 2:
+    parameter p goes wherever its tensor slice is 1."""
+    n_cpg = n_links = n_joints + 1
+    conn = np.zeros((N_PARAMS, n_cpg, n_cpg))
+    conn[0, 0, 1] = conn[1, 0, 2] = 1  # top -> pitch 0 (W_t-p), top -> yaw 1 (W_t-y)
+    for k in range(n_joints):
+        pitch = k % 2 == 0
+        if k + 1 < n_joints:
+            conn[2 if pitch else 4, k + 1, k + 2] = 1  # p-y | y-p
+        if k + 2 < n_joints:
+            conn[3 if pitch else 5, k + 1, k + 3] = 1  # p-p | y-y
+    fb = np.zeros((N_PARAMS, n_cpg, n_links))
+    for k in range(n_joints):
+        front, back = (6, 7) if k % 2 == 0 else (8, 9)
+        fb[front, k + 1, k] = 1  # Eq. 2: F_front * s_k
+        fb[back, k + 1, k + 1] = 1  # F_back * s_(k+1)
+    return conn, fb
+
+
+def network(params, n_joints: int = 14) -> Network:
+    """The connection and feedback matrices of Figure 6 from the 10 parameters of Eq. 3."""
+    xp = _xp(params)
+    params = xp.asarray(params)
+    conn, fb = wiring(n_joints)
+    return Network(xp.tensordot(params, conn.astype(params.dtype), 1),
+                   xp.tensordot(params, fb.astype(params.dtype), 1))
+
+
+def init_state(key: jax.Array, n_cpg: int, cfg: CPGConfig) -> CPGState:
+    """All states at zero except a kick on CPG_top's extensor, plus a seeded perturbation."""
+    u = jnp.zeros((n_cpg, 2)).at[0, 1].set(0.1)
+    u = u + cfg.init_noise * jax.random.normal(key, u.shape)
+    return CPGState(u=u, v=jnp.zeros((n_cpg, 2)))
+
+
+def derivative(state: CPGState, net: Network, feed, cfg: CPGConfig) -> CPGState:
+    """Right-hand side of Eq. 9 for all CPGs at once; `feed` is (n_cpg,)."""
+    xp = _xp(state.u)
+    y = xp.maximum(state.u, 0.0)
+    coupling = net.w.T @ y  # (n_cpg, 2): sum_j w_ji y_j, flexor to flexor, extensor to extensor
+    du = (-state.u + coupling - cfg.w_fe * y[:, ::-1] - cfg.beta * state.v + cfg.u0 + feed[:, None]) / cfg.tau
+    dv = (-state.v + y) / cfg.tau_prime
+    return CPGState(du, dv)
+
+
+def rk4_step(state: CPGState, net: Network, feed, dt: float, cfg: CPGConfig) -> CPGState:
+    """One classical Runge-Kutta step of Eq. 9 with the feedback held over the step."""
+    f = lambda s: derivative(s, net, feed, cfg)  # noqa: E731
+    add = lambda s, k, h: CPGState(s.u + h * k.u, s.v + h * k.v)  # noqa: E731
+    k1 = f(state)
+    k2 = f(add(state, k1, dt / 2))
+    k3 = f(add(state, k2, dt / 2))
+    k4 = f(add(state, k3, dt))
+    return CPGState(*(s + dt / 6 * (a + 2 * b + 2 * c + d) for s, a, b, c, d in zip(state, k1, k2, k3, k4)))
+
+
+def output(state: CPGState):
+    """(n_cpg,) CPG outputs y_i = y_i^e - y_i^f."""
+    y = _xp(state.u).maximum(state.u, 0.0)
+    return y[:, 1] - y[:, 0]
+
+
+def joint_targets(state: CPGState):
+    """(n_joints,) joint target angles theta_i = y_i of the joint CPGs (Sec. 3), radians."""
+    return output(state)[1:]
+
+
+def feedback_input(net: Network, tactile, enabled=True):
+    """(n_cpg,) Feed_i of Eq. 2 from the link sensor outputs; zero when feedback is cut."""
+    xp = _xp(net.feedback)
+    return xp.where(enabled, net.feedback @ tactile, 0.0)

@@ -1,0 +1,93 @@
+"""`python -m snake_mjx.evaluate`: f, V, P of given CPG parameters on a floor (Sec. 5.2).
+
+Runs `--runs` rollouts at once (one batched device call), each from a seeded perturbation of the
+initial CPG state, as the paper's five validation runs per condition; prints one line per run
+and the mean and standard deviation, and writes them as JSON with `--out`.
+
+    python -m snake_mjx.evaluate --floor soft --params experiments/params/table1_soft.json
+"""
+
+from __future__ import annotations
+
+import snake_mjx  # noqa: F401  (XLA flags before jax)
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from snake_mjx.params import ParamsError, load_params, params_to_dict
+
+FIELDS = ("f", "V", "P", "displacement", "W")
+
+
+def evaluate(floor: str, params: np.ndarray, *, runs: int = 5, seed: int = 0, duration: float = 30.0,
+             feedback: bool = True) -> dict:
+    import jax
+    import jax.numpy as jnp
+
+    from snake_mjx.config import FloorConfig, ModelConfig, ObjectiveConfig
+    from snake_mjx.rollout import Rollout
+    from snake_mjx.sim import Simulator
+
+    sim = Simulator(ModelConfig(floor=FloorConfig(kind=floor)))
+    ro = Rollout(sim, objective=ObjectiveConfig(duration=duration))
+    keys = jax.random.split(jax.random.PRNGKey(seed), runs)
+    batch = jnp.broadcast_to(jnp.asarray(params), (runs, params.size))
+    t0 = time.perf_counter()
+    score = jax.jit(lambda p, k: ro.population(p, k, feedback=feedback))(batch, keys)
+    score = jax.device_get(score)
+    seconds = time.perf_counter() - t0
+    rows = [{k: float(getattr(score, k)[i]) for k in FIELDS} | {"diverged": bool(score.diverged[i])}
+            for i in range(runs)]
+    ok = [r for r in rows if not r["diverged"]]
+    mean = {k: float(np.mean([r[k] for r in ok])) if ok else None for k in FIELDS}
+    std = {k: float(np.std([r[k] for r in ok])) if ok else None for k in FIELDS}
+    return {"floor": floor, "feedback": feedback, "duration": duration, "seed": seed,
+            "params": params_to_dict(params), "runs": rows, "mean": mean, "std": std,
+            "device": str(jax.devices()[0]), "seconds": seconds}
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(prog="python -m snake_mjx.evaluate", description=__doc__,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--floor", choices=("soft", "hard"), required=True)
+    p.add_argument("--params", required=True, help="JSON file with the 10 keys of Table 1")
+    p.add_argument("--no-feedback", action="store_true", help="cut the tactile feedback (alpha', beta')")
+    p.add_argument("--duration", type=float, default=30.0, help="T in seconds (default 30, Sec. 5.1)")
+    p.add_argument("--runs", type=int, default=5, help="runs with perturbed initial CPG states (default 5)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--out", help="write the results as JSON here")
+    a = p.parse_args(argv)
+    if a.runs < 1:
+        p.error("--runs must be at least 1")
+    if not a.duration > 0:
+        p.error("--duration must be positive")
+    try:
+        params = load_params(a.params)
+    except ParamsError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    res = evaluate(a.floor, params, runs=a.runs, seed=a.seed, duration=a.duration,
+                   feedback=not a.no_feedback)
+    print(f"{a.params} on the {a.floor} floor, feedback {'off' if a.no_feedback else 'on'}, "
+          f"T = {a.duration:g} s, {a.runs} runs ({res['seconds']:.1f} s on {res['device']})")
+    print(f"{'run':>4} {'f':>10} {'V m/s':>9} {'P W':>9} {'|d| m':>8}")
+    for i, r in enumerate(res["runs"]):
+        flag = "  diverged" if r["diverged"] else ""
+        print(f"{i:4d} {r['f']:10.2f} {r['V']:9.4f} {r['P']:9.2f} {r['displacement']:8.3f}{flag}")
+    m, s = res["mean"], res["std"]
+    if m["f"] is not None:
+        print(f"mean {m['f']:10.2f} {m['V']:9.4f} {m['P']:9.2f} {m['displacement']:8.3f}")
+        print(f" std {s['f']:10.2f} {s['V']:9.4f} {s['P']:9.2f} {s['displacement']:8.3f}")
+    if a.out:
+        Path(a.out).write_text(json.dumps(res, indent=2))
+        print(f"wrote {a.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

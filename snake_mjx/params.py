@@ -1,0 +1,47 @@
+"""CPG parameter sets (Eq. 3) as JSON files keyed by the paper's names (Table 1)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from snake_mjx.cpg import PARAM_NAMES
+
+
+class ParamsError(ValueError):
+    """A parameter file that cannot be used as it is."""
+
+
+def params_from_dict(d: dict) -> np.ndarray:
+    """(10,) float32 vector in Eq. 3 order; keys starting with '_' are comments."""
+    keys = {k for k in d if not k.startswith("_")}
+    missing = [k for k in PARAM_NAMES if k not in keys]
+    unknown = sorted(keys - set(PARAM_NAMES))
+    if missing or unknown:
+        raise ParamsError(f"parameters: missing {missing or 'none'}, unknown {unknown or 'none'}; "
+                          f"expected keys {', '.join(PARAM_NAMES)}")
+    try:
+        vec = np.array([float(d[k]) for k in PARAM_NAMES], np.float32)
+    except (TypeError, ValueError) as e:
+        raise ParamsError(f"parameters must be numbers: {e}") from None
+    if not np.isfinite(vec).all():
+        raise ParamsError("parameters must be finite")
+    return vec
+
+
+def load_params(path: str | Path) -> np.ndarray:
+    try:
+        d = json.loads(Path(path).read_text())
+    except FileNotFoundError:
+        raise ParamsError(f"no such parameter file: {path}") from None
+    except json.JSONDecodeError as e:
+        raise ParamsError(f"{path} is not valid JSON: {e}") from None
+    if not isinstance(d, dict):
+        raise ParamsError(f"{path} must hold a JSON object of parameter names to values")
+    return params_from_dict(d)
+
+
+def params_to_dict(vec) -> dict:
+    return {k: float(v) for k, v in zip(PARAM_NAMES, np.asarray(vec, np.float64))}

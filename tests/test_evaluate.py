@@ -1,0 +1,39 @@
+"""Issue 3: `python -m snake_mjx.evaluate` end to end (tiny horizon) and its input errors."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from snake_mjx.evaluate import main
+
+ROOT = Path(__file__).resolve().parents[1]
+HARD = ROOT / "experiments" / "params" / "table1_hard.json"
+
+
+def test_evaluate_cli_writes_runs(tmp_path, capsys):
+    out = tmp_path / "eval.json"
+    assert main(["--floor", "hard", "--params", str(HARD), "--duration", "0.2", "--runs", "2",
+                 "--seed", "3", "--out", str(out)]) == 0
+    res = json.loads(out.read_text())
+    assert len(res["runs"]) == 2 and res["floor"] == "hard" and res["feedback"] is True
+    for r in res["runs"]:
+        assert not r["diverged"] and r["f"] > 0 and r["P"] > 0
+        assert r["f"] == pytest.approx(100 / r["V"] + r["P"], rel=1e-4)  # Eq. 4 with A=100, B=1
+    assert res["runs"][0]["f"] != res["runs"][1]["f"]  # perturbed initial CPG states differ
+    assert res["params"]["W_y-p"] == pytest.approx(1.40)
+    assert "mean" in capsys.readouterr().out
+
+
+def test_evaluate_rejects_bad_parameter_files(tmp_path):
+    bad = tmp_path / "bad.json"
+    bad.write_text(json.dumps({"W_t-p": 1.0, "W_x": 2.0}))
+    proc = subprocess.run([sys.executable, "-m", "snake_mjx.evaluate", "--floor", "soft", "--params", str(bad)],
+                          capture_output=True, text=True, cwd=ROOT)
+    assert proc.returncode == 2
+    assert "missing" in proc.stderr and "W_x" in proc.stderr
+    proc = subprocess.run([sys.executable, "-m", "snake_mjx.evaluate", "--floor", "mud", "--params", str(HARD)],
+                          capture_output=True, text=True, cwd=ROOT)
+    assert proc.returncode == 2 and "invalid choice" in proc.stderr

@@ -1,0 +1,132 @@
+"""Issue 3, shows 2-5: the batched rollout and its on-device fitness."""
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from snake_mjx.config import CPGConfig, FloorConfig, ModelConfig, ObjectiveConfig
+from snake_mjx.reference import cpg_rollout_c
+from snake_mjx.rollout import Rollout
+from snake_mjx.sim import Simulator
+from test_cpg import load_params
+
+DURATION = 1.0
+
+
+@pytest.fixture(scope="module")
+def hard_rollout(hard):
+    ro = Rollout(hard.sim, objective=ObjectiveConfig(duration=DURATION))
+    ro.single_nofb_jit = jax.jit(lambda p, k: ro.single(p, k, feedback=False))
+    ro.trace_jit = jax.jit(lambda p, k: ro.single(p, k, trace=True))
+    ro.population_jit = jax.jit(lambda p, k: ro.population(p, k))
+    ro.population_nofb_jit = jax.jit(lambda p, k: ro.population(p, k, feedback=False))
+    return ro
+
+
+def random_params(key, n):
+    lo = jnp.array([0.0] * 6 + [-0.2] * 4)
+    hi = jnp.array([2.0] * 6 + [0.2] * 4)
+    return lo + (hi - lo) * jax.random.uniform(key, (n, 10))
+
+
+def test_individual_alone_equals_inside_batch_and_is_deterministic(hard_rollout):
+    """Feedback is cut here: on the hard floor the per-link contact forces of a rigid chain on a
+    plane are nearly indeterminate, and with feedback on the closed loop amplifies the rounding
+    differences between a batch of 1 and of 8 (one individual's f differed by 24% after 1 s,
+    another by 4e-5). Without feedback the same programs agree to float tolerance."""
+    params = random_params(jax.random.PRNGKey(1), 8).at[3].set(load_params("hard"))
+    keys = jax.random.split(jax.random.PRNGKey(2), 8)
+    batch = hard_rollout.population_nofb_jit(params, keys)
+    alone = hard_rollout.single_nofb_jit(params[3], keys[3])
+    assert np.isfinite(batch.f).all() and not batch.diverged.any()
+    assert float(alone.f) == pytest.approx(float(batch.f[3]), rel=1e-4)
+    assert float(alone.V) == pytest.approx(float(batch.V[3]), rel=1e-4)
+    again = hard_rollout.population_nofb_jit(params, keys)
+    np.testing.assert_array_equal(np.asarray(again.f), np.asarray(batch.f))
+    with_feedback = hard_rollout.population_jit(params, keys)  # deterministic with feedback too
+    np.testing.assert_array_equal(np.asarray(hard_rollout.population_jit(params, keys).f),
+                                  np.asarray(with_feedback.f))
+    # different individuals really score differently
+    assert np.unique(np.asarray(batch.f)).size == 8
+
+
+def test_work_and_speed_match_numpy_recomputation_from_traces(hard_rollout):
+    score, tr = hard_rollout.trace_jit(jnp.asarray(load_params("hard")), jax.random.PRNGKey(0))
+    obj, dt = hard_rollout.objective, hard_rollout.dt
+    tau = np.asarray(tr.torque, np.float64)
+    W = np.sum(np.abs(obj.supply_voltage * obj.current_per_torque * tau)) * dt  # Eqs. 7-8
+    assert W > 1.0
+    assert float(score.W) == pytest.approx(W, rel=0.005)
+    assert float(score.P) == pytest.approx(W / DURATION, rel=0.005)
+    com = np.asarray(tr.com, np.float64)
+    start = np.asarray(score.com_start, np.float64)
+    V = np.linalg.norm(com[-1, :2] - start[:2]) / DURATION
+    assert V > 1e-3
+    assert float(score.V) == pytest.approx(V, rel=0.005)
+    assert float(score.f) == pytest.approx(obj.A / V + obj.B * W / DURATION, rel=0.005)
+    assert np.abs(tau).max() <= 8.4 * (1 + 1e-5)
+
+
+def test_hard_floor_cpg_rollout_matches_plain_mujoco(hard, hard_rollout):
+    """1 s of the CPG-driven rollout (Table 1 hard parameters) in MJX and in plain MuJoCo (C),
+    the CPG open loop (see the test above for why feedback is cut on the hard floor).
+
+    Known gap (issue 3 stays open): at 2 s the two separate, 0.17 m apart on a 0.57 m path; the
+    torque-saturated gait on a rigid plane amplifies float32-vs-float64 differences.
+    """
+    ro2 = Rollout(hard.sim, objective=ObjectiveConfig(duration=1.0))
+    params, key = jnp.asarray(load_params("hard")), jax.random.PRNGKey(0)
+    score, tr = jax.jit(lambda p, k: ro2.single(p, k, feedback=False, trace=True))(params, key)
+    com_c, tau_c, com0_c = cpg_rollout_c(hard.cfg, hard.sim.mj_model, hard.sim.layout, params, key,
+                                         CPGConfig(), ro2.n_settle, ro2.n_steps, feedback=False)
+    com = np.asarray(tr.com)
+    path = np.linalg.norm(np.diff(com_c[:, :2], axis=0), axis=1).sum()
+    assert path > 0.05
+    assert np.linalg.norm(com[:, :2] - com_c[:, :2], axis=1).max() < 0.10 * path
+    np.testing.assert_allclose(np.asarray(score.com_start), com0_c, atol=1e-4)
+
+
+def test_feedback_off_ignores_sensor_weights(hard_rollout):
+    base = jnp.asarray(load_params("soft"))
+    other = base.at[6:].set(jnp.array([0.2, -0.2, 0.15, -0.1]))
+    params = jnp.stack([base, other])
+    keys = jnp.stack([jax.random.PRNGKey(0)] * 2)
+    off = hard_rollout.population_nofb_jit(params, keys)
+    np.testing.assert_array_equal(np.asarray(off.f[0]), np.asarray(off.f[1]))
+    on = hard_rollout.population_jit(params, keys)
+    assert float(on.f[0]) != float(on.f[1])  # with feedback the weights do matter
+
+
+def test_diverged_simulation_is_flagged_not_scored():
+    from snake_mjx.objective import score
+
+    obj = ObjectiveConfig(duration=1.0)
+    s = score(jnp.zeros(3), jnp.array([jnp.nan, 0.0, 0.0]), jnp.array(5.0), jnp.array(False), obj)
+    assert bool(s.diverged) and float(s.f) == np.inf
+    s = score(jnp.zeros(3), jnp.array([0.3, 0.4, 0.0]), jnp.array(5.0), jnp.array(False), obj)
+    assert float(s.V) == pytest.approx(0.5) and float(s.f) == pytest.approx(100 / 0.5 + 5.0)
+
+
+@pytest.fixture(scope="module")
+def soft_population():
+    """A soft-floor population with a different floor per member (E varies), 0.1 s."""
+    sim = Simulator(ModelConfig())
+    ro = Rollout(sim, objective=ObjectiveConfig(duration=0.1, settle_time=0.2))
+    return ro
+
+
+def test_soft_floor_population_with_per_member_floors(soft_population):
+    from snake_mjx.floor import floor_params
+
+    ro = soft_population
+    Es = [3e3, 8.75e3, 3e4]
+    floors = [floor_params(FloorConfig(youngs_modulus=E), ro.sim.cfg.robot) for E in Es]
+    batched = jax.tree.map(lambda *x: jnp.stack(x), *floors)
+    params = jnp.stack([jnp.asarray(load_params("soft"))] * 3)
+    keys = jnp.stack([jax.random.PRNGKey(0)] * 3)
+    res = jax.jit(lambda p, k, f: ro.population(p, k, f))(params, keys, batched)
+    assert not res.diverged.any()
+    # softer floor -> the robot sits deeper after settling
+    z = np.asarray(res.com_start[:, 2])
+    assert z[0] < z[1] < z[2]
