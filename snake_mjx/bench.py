@@ -114,7 +114,6 @@ def _c_rollout_worker(args) -> float:
     from snake_mjx.config import CPGConfig, FloorConfig, ModelConfig
     from snake_mjx.model import build_model
     from snake_mjx.reference import build_reference_model, cpg_rollout_c
-    from snake_mjx.rollout import Rollout  # noqa: F401  (same settle/step counts)
 
     jax.config.update("jax_platforms", "cpu")
     cfg = ModelConfig(floor=FloorConfig(kind=floor))

@@ -8,6 +8,8 @@ near-robot scheme to agree with it in sinkage, support force and a short rollout
 
 from __future__ import annotations
 
+import dataclasses
+
 import mujoco
 import numpy as np
 
@@ -44,13 +46,14 @@ def build_reference_mjcf(
 
 def build_reference_model(cfg: ModelConfig, **extent) -> tuple[mujoco.MjModel, Layout]:
     m = mujoco.MjModel.from_xml_string(build_reference_mjcf(cfg, **extent))
-    hard = ModelConfig(robot=cfg.robot, servo=cfg.servo, sim=cfg.sim,
-                       floor=type(cfg.floor)(**{**cfg.floor.__dict__, "kind": "hard"}))
+    hard = dataclasses.replace(cfg, floor=dataclasses.replace(cfg.floor, kind="hard"))
     return m, make_layout(m, hard)  # robot indices only; the field is not a slot pool
 
 
-def block_joint_ids(m: mujoco.MjModel) -> np.ndarray:
-    return np.array([j for j in range(m.njnt) if m.joint(j).name.startswith("block_")])
+def block_qpos(m: mujoco.MjModel, d: mujoco.MjData) -> np.ndarray:
+    """Slide-joint positions (compression < 0) of every block of a reference field."""
+    joints = [j for j in range(m.njnt) if m.joint(j).name.startswith("block_")]
+    return d.qpos[m.jnt_qposadr[joints]]
 
 
 def link_contact_force_c(m: mujoco.MjModel, d: mujoco.MjData, layout: Layout) -> np.ndarray:

@@ -11,13 +11,13 @@ from typing import NamedTuple, Optional
 
 import jax
 import jax.numpy as jnp
-import mujoco
 import numpy as np
 from mujoco import mjx
 
 from snake_mjx.config import ModelConfig
 from snake_mjx.floor import FloorParams, Pool, PoolState, apply_floor_params, floor_params
 from snake_mjx.model import Layout, build_model
+from snake_mjx.sensors import link_contact_force, tactile
 
 
 class SimState(NamedTuple):
@@ -89,11 +89,6 @@ def robot_com(layout: Layout, m: mjx.Model, d: mjx.Data) -> jax.Array:
     return jnp.sum(d.xipos[layout.link_body] * mass[:, None], 0) / jnp.sum(mass)
 
 
-def mujoco_data(sim: Simulator) -> mujoco.MjData:
-    """A plain-MuJoCo MjData of the same model (for references and checks)."""
-    return mujoco.MjData(sim.mj_model)
-
-
 class StepTrace(NamedTuple):
     """Per-step signals recorded by `Simulator.run` (each with a leading time axis)."""
 
@@ -107,8 +102,6 @@ class StepTrace(NamedTuple):
 
 
 def trace_of(sim: "Simulator", mx: mjx.Model, d: mjx.Data) -> StepTrace:
-    from snake_mjx.sensors import link_contact_force, tactile  # local: sensors imports model only
-
     lay = sim.layout
     return StepTrace(
         com=robot_com(lay, mx, d),

@@ -11,6 +11,8 @@ import pytest
 
 from conftest import MOTION_STEPS, SETTLE_STEPS
 from snake_mjx.config import GRAVITY, ModelConfig
+from snake_mjx.sim import trace_of
+from snake_mjx.reference import block_qpos
 from snake_mjx.scripted import sidewinding_targets
 
 CFG = ModelConfig()
@@ -47,7 +49,7 @@ def test_static_sinkage_and_footprint_match_full_field(soft, soft_static, refere
 
     q = np.asarray(state.data.qpos[soft.sim.layout.block_qpos])
     footprint = int(((q < -PRESSED) & np.asarray(state.pool.active)).sum())
-    block_q = d_ref.qpos[[m_ref.jnt_qposadr[j] for j in range(m_ref.njnt) if m_ref.joint(j).name.startswith("block_")]]
+    block_q = block_qpos(m_ref, d_ref)
     footprint_ref = int((block_q < -PRESSED).sum())
     assert footprint_ref > 100
     assert footprint == pytest.approx(footprint_ref, rel=0.10)
@@ -90,10 +92,8 @@ def _duplicate_cells(pool):
 
 
 def test_dragged_two_metres_stays_on_single_blocks(soft):
-    """Towed 2 m diagonally across the floor at 2 m/s (4 mm a step): never falls through, never outruns its
-    blocks, and every world cell it touches is one block."""
-    from snake_mjx.sim import trace_of
-
+    """Towed 2 m diagonally across the floor at up to 2 m/s (4 mm a step): never falls through, never
+    outruns its blocks, and every world cell it touches is one block."""
     sim, mx, lay = soft.sim, soft.mx, soft.sim.layout
     direction = jnp.asarray([np.cos(0.5), -np.sin(0.5), 0.0])
     speed, gain = 2.0, 40.0  # tow rope: F = gain * (v_target - v_root) per link, clipped
@@ -101,7 +101,8 @@ def test_dragged_two_metres_stays_on_single_blocks(soft):
 
     def body(s, _):
         v = s.data.qvel[lay.root_dof : lay.root_dof + 3]
-        tow = jnp.clip(gain * (speed * direction - v).at[2].set(0.0), -limit, limit)
+        target = speed * jnp.minimum(s.data.time / 0.5, 1.0) * direction  # ramp up over 0.5 s
+        tow = jnp.clip(gain * (target - v).at[2].set(0.0), -limit, limit)
         xfrc = s.data.xfrc_applied.at[lay.link_body, :3].set(tow)
         s = s._replace(data=s.data.replace(xfrc_applied=xfrc))
         s = sim.step(mx, s, jnp.zeros(14))

@@ -31,7 +31,6 @@ def _probe_model(link: int, probe_pos, push_dir):
     xml = xml.replace("  </contact>", f'    <pair geom1="probe" geom2="capsule_{link}" condim="3"/>\n  </contact>')
     xml = xml.replace('gravity="0 0 -9.81"', 'gravity="0 0 0"')
     m = mujoco.MjModel.from_xml_string(xml)
-    m.body_mass  # noqa: B018
     lay = make_layout(m, CFG)
     probe_body = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "probe")
     mx = mjx.put_model(m, impl="jax")
