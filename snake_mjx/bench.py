@@ -18,8 +18,12 @@ import multiprocessing as mp
 import os
 import platform
 import time
+from pathlib import Path
 
 import numpy as np
+
+# The paper's Table 1 hard-floor gait drives the CPU-baseline rollouts.
+TABLE1_HARD = Path(__file__).resolve().parents[1] / "experiments" / "params" / "table1_hard.json"
 
 
 def _device_info() -> dict:
@@ -28,6 +32,28 @@ def _device_info() -> dict:
     dev = jax.devices()[0]
     return {"platform": dev.platform, "device": getattr(dev, "device_kind", str(dev)),
             "n_devices": jax.device_count(), "jax": jax.__version__}
+
+
+def _peak_bytes():
+    """Peak device memory so far, where the backend reports it (None elsewhere)."""
+    import jax
+
+    try:
+        return (jax.devices()[0].memory_stats() or {}).get("peak_bytes_in_use")
+    except Exception:  # noqa: BLE001 - not every backend reports memory
+        return None
+
+
+def _c_model(floor: str):
+    """Plain-MuJoCo model for the CPU baseline: the same MJCF on the hard floor, the full static
+    field of blocks (reference.py) on the soft floor. Returns (cfg, model, layout)."""
+    from snake_mjx.config import FloorConfig, ModelConfig
+    from snake_mjx.model import build_model
+    from snake_mjx.reference import build_reference_model
+
+    cfg = ModelConfig(floor=FloorConfig(kind=floor))
+    m, lay = build_model(cfg) if floor == "hard" else build_reference_model(cfg)
+    return cfg, m, lay
 
 
 def bench_mjx(floor: str, batch: int, steps: int, solver: str = "CG", **floor_kw) -> dict:
@@ -60,12 +86,7 @@ def bench_mjx(floor: str, batch: int, steps: int, solver: str = "CG", **floor_kw
     state = jax.block_until_ready(run(state, targets[steps:]))
     run_s = time.perf_counter() - t0
     finite = bool(jnp.all(jnp.isfinite(state.data.qpos)))
-    mem = None
-    try:
-        stats = jax.devices()[0].memory_stats() or {}
-        mem = stats.get("peak_bytes_in_use")
-    except Exception:  # noqa: BLE001 - not every backend reports memory
-        pass
+    mem = _peak_bytes()
     return {"engine": "mjx", "floor": floor, "solver": solver, "batch": batch, "steps": steps,
             "max_contact_points": mcp, "slots_per_link": cfg.floor.slots_per_link,
             "nv": int(sim.mj_model.nv), "nefc": int(state.data._impl.efc_J.shape[-2]),
@@ -79,14 +100,14 @@ def bench_rollout(floor: str, population: int, duration: float, solver: str = "N
     import jax.numpy as jnp
 
     from snake_mjx.config import FloorConfig, ModelConfig, ObjectiveConfig, SimConfig
+    from snake_mjx.ga import GENE_HIGH, GENE_LOW
     from snake_mjx.rollout import Rollout
     from snake_mjx.sim import Simulator
 
     sim = Simulator(ModelConfig(floor=FloorConfig(kind=floor), sim=SimConfig(solver=solver)))
     ro = Rollout(sim, objective=ObjectiveConfig(duration=duration))
     key = jax.random.PRNGKey(0)
-    lo = jnp.array([0.0] * 6 + [-0.2] * 4)
-    params = lo + (jnp.array([2.0] * 6 + [0.2] * 4) - lo) * jax.random.uniform(key, (population, 10))
+    params = GENE_LOW + (GENE_HIGH - GENE_LOW) * jax.random.uniform(key, (population, 10))
     keys = jax.random.split(key, population)
     fn = jax.jit(lambda p, k: ro.population(p, k))
     t0 = time.perf_counter()
@@ -95,11 +116,7 @@ def bench_rollout(floor: str, population: int, duration: float, solver: str = "N
     t0 = time.perf_counter()
     score = jax.block_until_ready(fn(params, keys))
     run_s = time.perf_counter() - t0
-    mem = None
-    try:
-        mem = (jax.devices()[0].memory_stats() or {}).get("peak_bytes_in_use")
-    except Exception:  # noqa: BLE001
-        pass
+    mem = _peak_bytes()
     n_steps = ro.n_steps + ro.n_settle
     return {"engine": "mjx-rollout", "floor": floor, "solver": solver, "population": population,
             "duration": duration, "first_call_s": first, "generation_s": run_s,
@@ -111,15 +128,14 @@ def _c_rollout_worker(args) -> float:
     floor, duration = args
     import jax
 
-    from snake_mjx.config import CPGConfig, FloorConfig, ModelConfig
-    from snake_mjx.model import build_model
-    from snake_mjx.reference import build_reference_model, cpg_rollout_c
+    from snake_mjx.config import CPGConfig
+    from snake_mjx.params import load_params
+    from snake_mjx.reference import cpg_rollout_c
 
     jax.config.update("jax_platforms", "cpu")
-    cfg = ModelConfig(floor=FloorConfig(kind=floor))
-    m, lay = build_model(cfg) if floor == "hard" else build_reference_model(cfg)
+    cfg, m, lay = _c_model(floor)
     n = int(round(duration / cfg.sim.timestep))
-    params = [0.912, 0.0518, 0.0186, 0.871, 1.40, 0.915, 0.0065, 0.0426, 0.0171, 0.0185]
+    params = load_params(TABLE1_HARD)
     t0 = time.perf_counter()
     cpg_rollout_c(cfg, m, lay, params, jax.random.PRNGKey(0), CPGConfig(), 0, n)
     return time.perf_counter() - t0
@@ -140,13 +156,10 @@ def _c_worker(args) -> tuple[int, float]:
     floor, steps = args
     import mujoco
 
-    from snake_mjx.config import FloorConfig, ModelConfig
-    from snake_mjx.model import build_model
-    from snake_mjx.reference import build_reference_model, servo_step_c
+    from snake_mjx.reference import servo_step_c
     from snake_mjx.scripted import sidewinding_targets
 
-    cfg = ModelConfig(floor=FloorConfig(kind=floor))
-    m, lay = build_model(cfg) if floor == "hard" else build_reference_model(cfg)
+    cfg, m, lay = _c_model(floor)
     d = mujoco.MjData(m)
     targets = sidewinding_targets(steps, cfg.sim.timestep)
     t0 = time.perf_counter()

@@ -1,6 +1,5 @@
 """Issue 3, show 1: the Matsuoka oscillator and network (Eq. 9) behave as the theory says."""
 
-import json
 from pathlib import Path
 
 import jax
@@ -9,7 +8,7 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from snake_mjx import cpg
+from snake_mjx import cpg, params
 from snake_mjx.config import CPGConfig, RobotConfig
 
 CFG = CPGConfig()
@@ -18,8 +17,8 @@ PARAMS = Path(__file__).resolve().parents[1] / "experiments" / "params"
 
 
 def load_params(name):
-    p = json.loads((PARAMS / f"table1_{name}.json").read_text())
-    return np.array([p[k] for k in cpg.PARAM_NAMES], np.float32)
+    """The paper's Table 1 parameter set for `name` ("soft" or "hard"), Eq. 3 order."""
+    return params.load_params(PARAMS / f"table1_{name}.json")
 
 
 def period_and_amplitude(t, y):

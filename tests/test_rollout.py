@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from snake_mjx.config import CPGConfig, FloorConfig, ModelConfig, ObjectiveConfig
+from snake_mjx.ga import GENE_HIGH, GENE_LOW
 from snake_mjx.reference import cpg_rollout_c
 from snake_mjx.rollout import Rollout
 from snake_mjx.sim import Simulator
@@ -25,9 +26,7 @@ def hard_rollout(hard):
 
 
 def random_params(key, n):
-    lo = jnp.array([0.0] * 6 + [-0.2] * 4)
-    hi = jnp.array([2.0] * 6 + [0.2] * 4)
-    return lo + (hi - lo) * jax.random.uniform(key, (n, 10))
+    return GENE_LOW + (GENE_HIGH - GENE_LOW) * jax.random.uniform(key, (n, 10))
 
 
 def test_individual_alone_equals_inside_batch_and_is_deterministic(hard_rollout):
