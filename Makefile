@@ -3,7 +3,7 @@ PYTHON ?= python3
 VENV   ?= .venv
 PY     := $(VENV)/bin/python
 
-.PHONY: install test bench clean
+.PHONY: install test bench search figures clean
 
 $(VENV)/.installed: pyproject.toml requirements-lock.txt
 	$(PYTHON) -m venv $(VENV)
@@ -19,6 +19,11 @@ test: install
 
 bench: install
 	$(PY) -m snake_mjx.bench --out bench.json
+
+# A real default search (hard floor, 32 individuals, 12 generations, T = 4 s): minutes on a CPU,
+# seconds per generation on a GPU. Pass options with ARGS="--floor soft --generations 50".
+search: install
+	$(PY) -m snake_mjx.search $(ARGS)
 
 clean:
 	rm -rf $(VENV) .pytest_cache

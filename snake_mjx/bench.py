@@ -56,17 +56,31 @@ def _c_model(floor: str):
     return cfg, m, lay
 
 
-def bench_mjx(floor: str, batch: int, steps: int, solver: str = "CG", **floor_kw) -> dict:
+def _model_config(floor: str, solver: str, *, iterations: int = 0, max_contact_points: int = 0,
+                  slots_per_link: int = 0):
+    """ModelConfig of one benchmark row: defaults except the levers named (0 keeps the default)."""
+    from snake_mjx.config import FloorConfig, ModelConfig, SimConfig
+
+    floor_kw = {"slots_per_link": slots_per_link} if slots_per_link and floor == "soft" else {}
+    sim_kw = {"iterations": iterations} if iterations else {}
+    return ModelConfig(floor=FloorConfig(kind=floor, **floor_kw),
+                       sim=SimConfig(solver=solver, max_contact_points=max_contact_points, **sim_kw))
+
+
+def _levers(cfg) -> dict:
+    return {"solver": cfg.sim.solver, "iterations": cfg.sim.iterations,
+            "max_contact_points": cfg.sim.max_contact_points,
+            "slots_per_link": cfg.floor.slots_per_link if cfg.floor.kind == "soft" else 0}
+
+
+def bench_mjx(floor: str, batch: int, steps: int, solver: str = "CG", **levers) -> dict:
     import jax
     import jax.numpy as jnp
 
-    from snake_mjx.config import FloorConfig, ModelConfig, SimConfig
     from snake_mjx.scripted import sidewinding_targets
     from snake_mjx.sim import Simulator
 
-    mcp = floor_kw.pop("max_contact_points", 0)
-    cfg = ModelConfig(floor=FloorConfig(kind=floor, **floor_kw),
-                      sim=SimConfig(solver=solver, max_contact_points=mcp))
+    cfg = _model_config(floor, solver, **levers)
     sim = Simulator(cfg)
     mx = sim.model_for(sim.default_params)
     targets = jnp.asarray(sidewinding_targets(2 * steps, cfg.sim.timestep))
@@ -86,25 +100,30 @@ def bench_mjx(floor: str, batch: int, steps: int, solver: str = "CG", **floor_kw
     state = jax.block_until_ready(run(state, targets[steps:]))
     run_s = time.perf_counter() - t0
     finite = bool(jnp.all(jnp.isfinite(state.data.qpos)))
+    pool = {}
+    if state.pool is not None:  # what fewer slots cost: cells in reach without a block
+        pool = {"pool_overflow_max": int(jnp.max(state.pool.overflow)),
+                "entered_in_contact_mean": float(jnp.mean(state.pool.entered_in_contact))}
     mem = _peak_bytes()
-    return {"engine": "mjx", "floor": floor, "solver": solver, "batch": batch, "steps": steps,
-            "max_contact_points": mcp, "slots_per_link": cfg.floor.slots_per_link,
+    return {"engine": "mjx", "floor": floor, "batch": batch, "steps": steps, **_levers(cfg),
             "nv": int(sim.mj_model.nv), "nefc": int(state.data._impl.efc_J.shape[-2]),
             "first_call_s": compile_s, "run_s": run_s, "env_steps_per_s": batch * steps / run_s,
-            "step_latency_ms": run_s / steps * 1e3, "peak_bytes": mem, "finite": finite}
+            "step_latency_ms": run_s / steps * 1e3, "peak_bytes": mem, "finite": finite, **pool}
 
 
-def bench_rollout(floor: str, population: int, duration: float, solver: str = "Newton") -> dict:
+def bench_rollout(floor: str, population: int, duration: float, solver: str = "Newton",
+                  **levers) -> dict:
     """Full rollouts (CPG + physics + fitness) of a population in one device call."""
     import jax
     import jax.numpy as jnp
 
-    from snake_mjx.config import FloorConfig, ModelConfig, ObjectiveConfig, SimConfig
+    from snake_mjx.config import ObjectiveConfig
     from snake_mjx.ga import GENE_HIGH, GENE_LOW
     from snake_mjx.rollout import Rollout
     from snake_mjx.sim import Simulator
 
-    sim = Simulator(ModelConfig(floor=FloorConfig(kind=floor), sim=SimConfig(solver=solver)))
+    cfg = _model_config(floor, solver, **levers)
+    sim = Simulator(cfg)
     ro = Rollout(sim, objective=ObjectiveConfig(duration=duration))
     key = jax.random.PRNGKey(0)
     params = GENE_LOW + (GENE_HIGH - GENE_LOW) * jax.random.uniform(key, (population, 10))
@@ -118,7 +137,7 @@ def bench_rollout(floor: str, population: int, duration: float, solver: str = "N
     run_s = time.perf_counter() - t0
     mem = _peak_bytes()
     n_steps = ro.n_steps + ro.n_settle
-    return {"engine": "mjx-rollout", "floor": floor, "solver": solver, "population": population,
+    return {"engine": "mjx-rollout", "floor": floor, **_levers(cfg), "population": population,
             "duration": duration, "first_call_s": first, "generation_s": run_s,
             "rollouts_per_s": population / run_s, "step_latency_ms": run_s / n_steps * 1e3,
             "peak_bytes": mem, "diverged": int(jnp.sum(score.diverged))}
@@ -191,6 +210,7 @@ def main(argv=None) -> None:
     p.add_argument("--processes", type=int, default=os.cpu_count())
     p.add_argument("--no-c", action="store_true")
     p.add_argument("--max-contact-points", type=int, default=0, help="MJX contact cap (0: none)")
+    p.add_argument("--iterations", type=int, default=0, help="solver iterations (0: config default)")
     p.add_argument("--slots-per-link", type=int, default=36, help="soft-floor block slots per link")
     p.add_argument("--rollouts", default="", help="populations for full-rollout timing, e.g. 64,256")
     p.add_argument("--duration", type=float, default=30.0, help="rollout length for --rollouts")
@@ -202,13 +222,15 @@ def main(argv=None) -> None:
             "cpus": os.cpu_count(), **_device_info()}
     results = []
     print(f"# {info}", flush=True)
-    print(f"# max_contact_points={a.max_contact_points} slots_per_link={a.slots_per_link}")
+    levers = {"iterations": a.iterations, "max_contact_points": a.max_contact_points,
+              "slots_per_link": a.slots_per_link}
+    print(f"# levers {levers}")
     print(f"{'engine':9} {'floor':5} {'solver':6} {'batch':>6} {'env-steps/s':>12} {'step ms':>8} "
           f"{'first s':>8} {'peak GB':>8}")
     for floor in floors:
         for pop in [int(x) for x in a.rollouts.split(",") if x]:
             try:
-                r = bench_rollout(floor, pop, a.duration, a.solvers.split(",")[0])
+                r = bench_rollout(floor, pop, a.duration, a.solvers.split(",")[0], **levers)
                 print(f"rollout   {floor:5} {r['solver']:6} {pop:6d} {r['rollouts_per_s']:9.2f} rollouts/s "
                       f"{r['generation_s']:8.2f} s/gen ({a.duration:g} s) step {r['step_latency_ms']:.2f} ms "
                       f"first {r['first_call_s']:.0f} s peak {(r['peak_bytes'] or 0) / 1e9:.1f} GB", flush=True)
@@ -224,10 +246,7 @@ def main(argv=None) -> None:
         for solver in a.solvers.split(","):
             for b in [int(x) for x in a.batches.split(",") if x]:
                 try:
-                    kw = {"max_contact_points": a.max_contact_points}
-                    if floor == "soft":
-                        kw["slots_per_link"] = a.slots_per_link
-                    r = bench_mjx(floor, b, a.steps, solver, **kw)
+                    r = bench_mjx(floor, b, a.steps, solver, **levers)
                 except Exception as e:  # noqa: BLE001 - e.g. out of memory at the largest batch
                     r = {"engine": "mjx", "floor": floor, "solver": solver, "batch": b,
                          "error": f"{type(e).__name__}: {str(e)[:200]}"}

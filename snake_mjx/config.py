@@ -217,3 +217,91 @@ class ModelConfig:
     servo: ServoConfig = ServoConfig()
     floor: FloorConfig = FloorConfig()
     sim: SimConfig = SimConfig()
+
+
+@dataclasses.dataclass(frozen=True)
+class GAConfig:
+    """GA settings. The paper's values (its Figure 10) are not public; these are our choices."""
+
+    population: int = 64  # a device batch that fills a GPU well and runs on a CPU in minutes
+    generations: int = 50
+    truncation_rank: int = 32  # k_t: the better half may become parents
+    crossover_rate: float = 0.9  # probability that a child is a uniform crossover (else a copy)
+    mutation_rate: float = 1.0 / 120  # per bit: one flipped bit per genome on average
+    elite: int = 2  # best individuals copied unchanged (elitism, Sec. 4.2)
+    bits: int = 12  # Sec. 4.2
+
+    def __post_init__(self):
+        if self.population < 2:
+            raise ValueError(f"population must be at least 2, got {self.population}")
+        if self.generations < 1:
+            raise ValueError(f"generations must be at least 1, got {self.generations}")
+        if not 1 <= self.truncation_rank <= self.population:
+            raise ValueError(f"truncation_rank k_t must be in 1..population ({self.population}), "
+                             f"got {self.truncation_rank}")
+        if not 0 <= self.elite < self.population:
+            raise ValueError(f"elite must be in 0..population-1, got {self.elite}")
+        for name in ("crossover_rate", "mutation_rate"):
+            if not 0.0 <= getattr(self, name) <= 1.0:
+                raise ValueError(f"{name} must be in [0, 1], got {getattr(self, name)}")
+        if not 1 <= self.bits <= 24:
+            raise ValueError(f"bits must be in 1..24, got {self.bits}")
+
+
+@dataclasses.dataclass(frozen=True)
+class RunConfig:
+    """How a search runs (not what it searches)."""
+
+    seed: int = 0  # GA and CPG-noise keys derive from it; same seed, same run
+    runs: int = 1  # independent GA runs side by side in one batch, seeds seed, seed+1, ...
+    feedback: bool = True  # tactile feedback on (Eq. 2); off gives the paper's alpha'/beta'
+    checkpoint_every: int = 5  # generations between orbax checkpoints (and one at the end)
+    keep_checkpoints: int = 3  # the last k are kept; an unreadable one falls back to the previous
+    # Robust objective (issue 6): score every individual on several floors at once. Young's
+    # moduli (Pa, soft floor only) and frictions; an empty list keeps [floor]'s single value,
+    # two non-empty lists pair up element by element.
+    floor_E: tuple = ()
+    floor_friction: tuple = ()
+    aggregate: str = "mean"  # f over those floors: "mean" or "max" (the worst case)
+
+    def __post_init__(self):
+        for name in ("floor_E", "floor_friction"):
+            values = tuple(float(x) for x in getattr(self, name))
+            if any(not x >= 0 for x in values) or (name == "floor_E" and any(x == 0 for x in values)):
+                raise ValueError(f"{name} values must be positive, got {values}")
+            object.__setattr__(self, name, values)
+        if self.floor_E and self.floor_friction and len(self.floor_E) != len(self.floor_friction):
+            raise ValueError(f"floor_E and floor_friction must have the same length when both are "
+                             f"given, got {len(self.floor_E)} and {len(self.floor_friction)}")
+        if self.aggregate not in ("mean", "max"):
+            raise ValueError(f"aggregate must be 'mean' or 'max', got {self.aggregate!r}")
+        if self.runs < 1:
+            raise ValueError(f"runs must be at least 1, got {self.runs}")
+        if self.checkpoint_every < 1:
+            raise ValueError(f"checkpoint_every must be at least 1, got {self.checkpoint_every}")
+        if self.keep_checkpoints < 1:
+            raise ValueError(f"keep_checkpoints must be at least 1, got {self.keep_checkpoints}")
+
+
+@dataclasses.dataclass(frozen=True)
+class SearchConfig:
+    """Everything `python -m snake_mjx.search` uses; written to `config.toml` in its output.
+
+    The defaults are a real but small search that finishes on a CPU laptop in minutes: the hard
+    floor, 32 individuals, 12 generations, T = 4 s (about 6 minutes on
+    a 2-core CPU, seconds on a GPU). The paper's setup (soft floor, T = 30 s) is
+    `experiments/configs/paper_soft.toml`; every value can be set from a TOML file or the CLI.
+    """
+
+    robot: RobotConfig = RobotConfig()
+    servo: ServoConfig = ServoConfig()
+    floor: FloorConfig = FloorConfig(kind="hard")
+    sim: SimConfig = SimConfig()
+    cpg: CPGConfig = CPGConfig()
+    objective: ObjectiveConfig = ObjectiveConfig(duration=4.0)
+    ga: GAConfig = GAConfig(population=32, generations=12, truncation_rank=16)
+    run: RunConfig = RunConfig()
+
+    @property
+    def model(self) -> ModelConfig:
+        return ModelConfig(robot=self.robot, servo=self.servo, floor=self.floor, sim=self.sim)

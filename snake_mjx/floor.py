@@ -28,6 +28,8 @@ the robot, which would start at rest while compressed).
 
 from __future__ import annotations
 
+import dataclasses
+
 from typing import NamedTuple
 
 import jax
@@ -57,6 +59,30 @@ def floor_params(floor: FloorConfig, robot: RobotConfig | None = None) -> FloorP
         block_mass=jnp.asarray(floor.block_mass, jnp.float32),
         friction=jnp.asarray(fr, jnp.float32),
     )
+
+
+def floor_set(floor: FloorConfig, robot: RobotConfig | None = None, youngs_moduli=(),
+              frictions=()) -> FloorParams:
+    """(F,) FloorParams of floors that differ from `floor` only in E and/or friction.
+
+    An empty sequence keeps `floor`'s value; two non-empty ones pair up element by element; a
+    friction is the robot-floor contact coefficient itself. One
+    compiled model serves them all (a sweep or a robust objective is a batch axis, Sec. 2.2).
+    """
+    youngs_moduli, frictions = tuple(youngs_moduli), tuple(frictions)
+    if youngs_moduli and frictions and len(youngs_moduli) != len(frictions):
+        raise ValueError("youngs_moduli and frictions must have the same length")
+    if youngs_moduli and floor.kind != "soft":
+        raise ValueError("Young's modulus only varies on the soft floor (the hard floor has no blocks)")
+    n = max(len(youngs_moduli), len(frictions), 1)
+    members = []
+    for i in range(n):
+        kw = {"youngs_modulus": float(youngs_moduli[i])} if youngs_moduli else {}
+        member = floor_params(dataclasses.replace(floor, **kw), robot)
+        if frictions:  # the robot-floor contact coefficient itself (not combined with the robot's)
+            member = member._replace(friction=jnp.asarray(float(frictions[i]), jnp.float32))
+        members.append(member)
+    return jax.tree.map(lambda *x: jnp.stack(x), *members)
 
 
 def apply_floor_params(mx: mjx.Model, layout: Layout, params: FloorParams) -> mjx.Model:

@@ -14,44 +14,16 @@ so the same seed gives the same run.
 
 from __future__ import annotations
 
-import dataclasses
 from typing import NamedTuple
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 
+from snake_mjx.config import GAConfig  # noqa: F401  (re-exported: the GA's settings)
+
 GENE_LOW = np.array([0.0] * 6 + [-0.2] * 4, np.float32)  # Sec. 4.2
 GENE_HIGH = np.array([2.0] * 6 + [0.2] * 4, np.float32)
-
-
-@dataclasses.dataclass(frozen=True)
-class GAConfig:
-    """GA settings. The paper's values (its Figure 10) are not public; these are our choices."""
-
-    population: int = 64  # a device batch that fills a GPU well and runs on a CPU in minutes
-    generations: int = 50
-    truncation_rank: int = 32  # k_t: the better half may become parents
-    crossover_rate: float = 0.9  # probability that a child is a uniform crossover (else a copy)
-    mutation_rate: float = 1.0 / 120  # per bit: one flipped bit per genome on average
-    elite: int = 2  # best individuals copied unchanged (elitism, Sec. 4.2)
-    bits: int = 12  # Sec. 4.2
-
-    def __post_init__(self):
-        if self.population < 2:
-            raise ValueError(f"population must be at least 2, got {self.population}")
-        if self.generations < 1:
-            raise ValueError(f"generations must be at least 1, got {self.generations}")
-        if not 1 <= self.truncation_rank <= self.population:
-            raise ValueError(f"truncation_rank k_t must be in 1..population ({self.population}), "
-                             f"got {self.truncation_rank}")
-        if not 0 <= self.elite < self.population:
-            raise ValueError(f"elite must be in 0..population-1, got {self.elite}")
-        for name in ("crossover_rate", "mutation_rate"):
-            if not 0.0 <= getattr(self, name) <= 1.0:
-                raise ValueError(f"{name} must be in [0, 1], got {getattr(self, name)}")
-        if not 1 <= self.bits <= 24:
-            raise ValueError(f"bits must be in 1..24, got {self.bits}")
 
 
 class GAState(NamedTuple):
@@ -94,7 +66,7 @@ def ranking(f: jax.Array) -> jax.Array:
 def init(key: jax.Array, cfg: GAConfig, n_genes: int = 10) -> GAState:
     key, sub = jax.random.split(key)
     genomes = jax.random.bernoulli(sub, 0.5, (cfg.population, n_genes * cfg.bits))
-    return GAState(key, genomes, jnp.zeros((), jnp.int32), genomes[0], jnp.asarray(jnp.inf))
+    return GAState(key, genomes, jnp.zeros((), jnp.int32), genomes[0], jnp.asarray(jnp.inf, jnp.float32))
 
 
 def ask(state: GAState, cfg: GAConfig) -> jax.Array:

@@ -1,0 +1,148 @@
+"""TOML files for `SearchConfig`: one table per section ([floor], [ga], ...), one key per field.
+
+`load(path)` and `apply(cfg, {section: {key: value}})` reject unknown sections and keys and
+wrongly typed values with one clear `ConfigError`; the dataclasses' own checks (e.g. k_t <=
+population) run on the result. `dumps(cfg)` writes every resolved value, so a run's
+`config.toml` alone reproduces it.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import tomllib
+from pathlib import Path
+from typing import Any
+
+from snake_mjx.config import SearchConfig
+
+
+class ConfigError(ValueError):
+    """A configuration that cannot be used as it is (the message is one line for the user)."""
+
+
+def to_dict(cfg) -> dict[str, dict[str, Any]]:
+    """{section: {key: value}} of a SearchConfig (tuples become lists)."""
+    out = {}
+    for sec in dataclasses.fields(cfg):
+        sub = getattr(cfg, sec.name)
+        out[sec.name] = {f.name: _plain(getattr(sub, f.name)) for f in dataclasses.fields(sub)}
+    return out
+
+
+def _plain(v):
+    return list(v) if isinstance(v, tuple) else v
+
+
+def _coerce(section: str, key: str, value, current):
+    """`value` as the type of the field's current value, or a ConfigError."""
+    where = f"{section}.{key}"
+    if isinstance(current, bool):
+        if not isinstance(value, bool):
+            raise ConfigError(f"{where} must be true or false, got {value!r}")
+        return value
+    if isinstance(current, int):
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ConfigError(f"{where} must be an integer, got {value!r}")
+        return value
+    if isinstance(current, float):
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ConfigError(f"{where} must be a number, got {value!r}")
+        if not math.isfinite(value):
+            raise ConfigError(f"{where} must be finite, got {value!r}")
+        return float(value)
+    if isinstance(current, str):
+        if not isinstance(value, str):
+            raise ConfigError(f"{where} must be a string, got {value!r}")
+        return value
+    if isinstance(current, tuple):
+        if not isinstance(value, (list, tuple)):
+            raise ConfigError(f"{where} must be a list, got {value!r}")
+        items = tuple(value)
+        if current and items:
+            items = tuple(_coerce(section, key, x, current[0]) for x in items)
+        return items
+    raise ConfigError(f"{where}: unsupported field type {type(current).__name__}")
+
+
+def apply(cfg: SearchConfig, overrides: dict[str, dict[str, Any]]) -> SearchConfig:
+    """`cfg` with `overrides` ({section: {key: value}}) applied and validated."""
+    sections = {f.name for f in dataclasses.fields(cfg)}
+    changes = {}
+    for section, values in overrides.items():
+        if section not in sections:
+            raise ConfigError(f"unknown config section [{section}]; known: {', '.join(sorted(sections))}")
+        if not isinstance(values, dict):
+            raise ConfigError(f"[{section}] must be a table of key = value")
+        sub = getattr(cfg, section)
+        keys = {f.name for f in dataclasses.fields(sub)}
+        kw = {}
+        for key, value in values.items():
+            if key not in keys:
+                raise ConfigError(f"unknown config key {section}.{key}; known in [{section}]: "
+                                  f"{', '.join(sorted(keys))}")
+            kw[key] = _coerce(section, key, value, getattr(sub, key))
+        try:
+            changes[section] = dataclasses.replace(sub, **kw)
+        except ValueError as e:
+            raise ConfigError(f"[{section}]: {e}") from None
+    try:
+        return dataclasses.replace(cfg, **changes)
+    except ValueError as e:
+        raise ConfigError(str(e)) from None
+
+
+def loads(text: str, base: SearchConfig = SearchConfig(), source: str = "config") -> SearchConfig:
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as e:
+        raise ConfigError(f"{source} is not valid TOML: {e}") from None
+    return apply(base, data)
+
+
+def load(path: str | Path, base: SearchConfig = SearchConfig()) -> SearchConfig:
+    try:
+        text = Path(path).read_text()
+    except FileNotFoundError:
+        raise ConfigError(f"no such config file: {path}") from None
+    return loads(text, base, str(path))
+
+
+def parse_assignment(text: str) -> tuple[str, str, Any]:
+    """'section.key=value' (value in TOML syntax; a bare word is a string) -> (section, key, value)."""
+    if "=" not in text or "." not in text.split("=", 1)[0]:
+        raise ConfigError(f"--set expects section.key=value, got {text!r}")
+    name, raw = text.split("=", 1)
+    section, key = name.strip().split(".", 1)
+    try:
+        value = tomllib.loads(f"v = {raw.strip()}")["v"]
+    except tomllib.TOMLDecodeError:
+        value = raw.strip()
+    return section, key, value
+
+
+def _toml_value(v) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, (int, float)):
+        return repr(v)
+    if isinstance(v, str):
+        return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    raise TypeError(f"cannot write {type(v).__name__} to TOML")
+
+
+def dumps(cfg: SearchConfig) -> str:
+    """Every resolved value of `cfg` as TOML; `loads(dumps(cfg)) == cfg`."""
+    lines = ["# snake_mjx search configuration (every value resolved)"]
+    for section, values in to_dict(cfg).items():
+        lines += ["", f"[{section}]"] + [f"{k} = {_toml_value(v)}" for k, v in values.items()]
+    return "\n".join(lines) + "\n"
+
+
+def differences(a: SearchConfig, b: SearchConfig, ignore=()) -> list[str]:
+    """'section.key' names whose values differ between a and b (except those in `ignore`)."""
+    da, db = to_dict(a), to_dict(b)
+    return [f"{s}.{k}" for s in da for k in da[s]
+            if f"{s}.{k}" not in ignore and da[s][k] != db[s][k]]

@@ -1,0 +1,151 @@
+"""One GA generation as one jitted device call, for R independent runs side by side.
+
+`SearchState` batches the GA state of Sec. 4.2 over runs (seeds, or floors in a sweep); a
+generation is `ask -> objective -> tell` for all runs at once, and returns one history row per
+run. The objective is a function `(params (R, P, 10), keys (R, P, 2)) -> Fitness (R, P)`: the
+batched rollout (`rollout_objective`) or, in tests, a cheap known problem.
+
+CPG-noise keys are `fold_in(run key, generation)`, so a generation's evaluation depends only on
+the state it starts from: resuming from a checkpoint repeats the uninterrupted run exactly.
+"""
+
+from __future__ import annotations
+
+from typing import Callable, NamedTuple, Optional
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from snake_mjx import ga
+from snake_mjx.config import GAConfig, SearchConfig
+from snake_mjx.floor import FloorParams
+
+# Columns of a run's history (one row per generation); f statistics are over finite f.
+HISTORY_FIELDS = ("generation", "best_f", "mean_f", "worst_f", "best_V", "best_P", "diverged")
+
+
+class Fitness(NamedTuple):
+    """Objective values of a population, each (R, P)."""
+
+    f: jax.Array
+    V: jax.Array
+    P: jax.Array
+    diverged: jax.Array
+
+
+Objective = Callable[[jax.Array, jax.Array], Fitness]
+
+
+class SearchState(NamedTuple):
+    """GA state of R runs (leading axis) and what is known about each run's best individual."""
+
+    ga: ga.GAState
+    best_V: jax.Array  # (R,) V of ga.best_genome
+    best_P: jax.Array  # (R,) P of ga.best_genome
+    best_generation: jax.Array  # (R,) int32: generation (0-based) that found it, -1 before
+
+
+def init(seeds, cfg: GAConfig) -> SearchState:
+    """Fresh state for runs with these integer seeds."""
+    keys = jnp.stack([jax.random.fold_in(jax.random.PRNGKey(s), 0) for s in seeds])
+    state = jax.vmap(lambda k: ga.init(k, cfg))(keys)
+    n = len(seeds)
+    return SearchState(state, jnp.full(n, jnp.nan), jnp.full(n, jnp.nan), jnp.full(n, -1, jnp.int32))
+
+
+def eval_keys(seeds) -> jax.Array:
+    """(R, 2) per-run keys of the CPG-state perturbation (independent of the GA's keys)."""
+    return jnp.stack([jax.random.fold_in(jax.random.PRNGKey(s), 1) for s in seeds])
+
+
+def history_rows(generation: jax.Array, fit: Fitness) -> jax.Array:
+    """(R, len(HISTORY_FIELDS)) statistics of one evaluated generation."""
+    ok = jnp.isfinite(fit.f)
+    best = jax.vmap(lambda f: ga.ranking(f)[0])(fit.f)
+    take = lambda x: jnp.take_along_axis(x, best[:, None], 1)[:, 0]  # noqa: E731
+    n_ok = jnp.sum(ok, 1)
+    mean = jnp.where(n_ok > 0, jnp.sum(jnp.where(ok, fit.f, 0.0), 1) / jnp.maximum(n_ok, 1), jnp.nan)
+    worst = jnp.where(n_ok > 0, jnp.max(jnp.where(ok, fit.f, -jnp.inf), 1), jnp.nan)
+    best_f = jnp.where(n_ok > 0, take(fit.f), jnp.nan)
+    return jnp.stack([generation.astype(jnp.float32), best_f, mean, worst,
+                      take(fit.V), take(fit.P), jnp.sum(~ok, 1).astype(jnp.float32)], axis=1)
+
+
+def make_generation(cfg: GAConfig, objective: Objective, run_keys: jax.Array):
+    """Jitted `state -> (next state, history rows (R, k))`: one generation of every run."""
+
+    def generation(state: SearchState):
+        params = jax.vmap(lambda s: ga.ask(s, cfg))(state.ga)  # (R, P, 10)
+        keys = jax.vmap(lambda k, g: jax.random.split(jax.random.fold_in(k, g), cfg.population))(
+            run_keys, state.ga.generation)
+        fit = objective(params, keys)
+        f = jnp.where(jnp.isfinite(fit.f), fit.f, jnp.inf)  # NaN ranks last and is never best
+        fit = fit._replace(f=f)
+        rows = history_rows(state.ga.generation, fit)
+        nxt = jax.vmap(lambda s, fi: ga.tell(s, fi, cfg))(state.ga, f)
+        improved = nxt.best_f < state.ga.best_f
+        best = jax.vmap(lambda fi: ga.ranking(fi)[0])(f)
+        pick = lambda x: jnp.take_along_axis(x, best[:, None], 1)[:, 0]  # noqa: E731
+        new = SearchState(
+            nxt,
+            jnp.where(improved, pick(fit.V), state.best_V),
+            jnp.where(improved, pick(fit.P), state.best_P),
+            jnp.where(improved, state.ga.generation, state.best_generation),
+        )
+        return new, rows
+
+    return jax.jit(generation)
+
+
+def to_tree(state: SearchState, history: np.ndarray) -> dict:
+    """A flat dict of arrays for the checkpoint (no NamedTuples: any reader can restore it)."""
+    g = state.ga
+    return {"key": g.key, "genomes": g.genomes, "generation": g.generation,
+            "best_genome": g.best_genome, "best_f": g.best_f, "best_V": state.best_V,
+            "best_P": state.best_P, "best_generation": state.best_generation, "history": history}
+
+
+def from_tree(tree: dict) -> tuple[SearchState, np.ndarray]:
+    a = {k: jnp.asarray(v) for k, v in tree.items() if k != "history"}
+    state = SearchState(
+        ga.GAState(a["key"], a["genomes"].astype(bool), a["generation"], a["best_genome"].astype(bool),
+                   a["best_f"]),
+        a["best_V"], a["best_P"], a["best_generation"])
+    return state, np.asarray(tree["history"], np.float32)
+
+
+def rollout_objective(cfg: SearchConfig, floors: Optional[FloorParams] = None,
+                      aggregate: str = "mean") -> Objective:
+    """The batched rollout as an Objective: f, V, P of every individual of every run.
+
+    `floors` holds each run's floor set as FloorParams of shape (R, F) (None: every run on
+    `cfg.floor`); each individual is simulated on its run's F floors and its f is the mean (or,
+    with aggregate='max', the worst) over them, V and P the mean. The whole batch R * P * F is
+    one `vmap`.
+    """
+    from snake_mjx.rollout import Rollout
+    from snake_mjx.sim import Simulator
+
+    sim = Simulator(cfg.model)
+    ro = Rollout(sim, cfg.cpg, cfg.objective)
+    if aggregate not in ("mean", "max"):
+        raise ValueError(f"aggregate must be 'mean' or 'max', got {aggregate!r}")
+
+    def objective(params, keys):
+        R, P, n = params.shape
+        fl = floors
+        if fl is None:
+            fl = jax.tree.map(lambda x: jnp.broadcast_to(x, (R, 1)), sim.default_params)
+        F = fl.spring_constant.shape[1]
+        flat_params = jnp.broadcast_to(params[:, :, None], (R, P, F, n)).reshape(-1, n)
+        flat_keys = jnp.broadcast_to(keys[:, :, None], (R, P, F, keys.shape[-1])).reshape(-1, keys.shape[-1])
+        flat_floor = jax.tree.map(lambda x: jnp.broadcast_to(x[:, None], (R, P, F)).reshape(-1), fl)
+        s = ro.population(flat_params, flat_keys, flat_floor, feedback=cfg.run.feedback)
+        shape = lambda x: x.reshape(R, P, F)  # noqa: E731
+        f, V, Pw, div = shape(s.f), shape(s.V), shape(s.P), shape(s.diverged)
+        f = jnp.where(jnp.isfinite(f), f, jnp.inf)
+        agg_f = jnp.mean(f, -1) if aggregate == "mean" else jnp.max(f, -1)
+        return Fitness(agg_f, jnp.mean(V, -1), jnp.mean(Pw, -1), jnp.any(div, -1))
+
+    return objective

@@ -1,0 +1,203 @@
+"""The search loop and CLI (issue 4): exact resume, interrupts, NaN individuals, bad input.
+
+The loop tests use a cheap known objective (distance of the decoded parameters to a target), so
+they test the GA state handling and not the physics; the CLI test at the end runs the real
+rollout on the hard floor with a tiny population and a 1 s horizon.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import signal
+import subprocess
+import sys
+import threading
+from pathlib import Path
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from snake_mjx import engine
+from snake_mjx.config import GAConfig, RunConfig, SearchConfig
+from snake_mjx.configfile import ConfigError, dumps, loads
+from snake_mjx.search import Search, main
+
+TARGET = jnp.array([1.2, 0.4, 0.8, 1.6, 0.1, 1.9, 0.05, -0.1, 0.15, -0.05])
+
+
+def quadratic(params, keys, noise=1e-3):
+    """f = 1 + squared distance to TARGET, plus a little seeded noise (so keys matter)."""
+    f = 1.0 + jnp.sum((params - TARGET) ** 2, -1)
+    f = f + noise * jax.vmap(jax.vmap(jax.random.uniform))(keys)
+    return engine.Fitness(f, 1.0 / f, jnp.sum(params, -1), jnp.zeros(f.shape, bool))
+
+
+def cfg_of(generations=6, population=16, runs=1, every=2) -> SearchConfig:
+    return SearchConfig(ga=GAConfig(population=population, generations=generations,
+                                    truncation_rank=population // 2),
+                        run=RunConfig(runs=runs, checkpoint_every=every))
+
+
+def run(cfg, out, objective=quadratic, **kw) -> int:
+    return Search(cfg, out, objective=objective, plot=False, log=lambda m: None, **kw).run()
+
+
+def files(out: Path, names=("history.csv", "best.json")) -> dict:
+    return {n: (out / n).read_text() for n in names}
+
+
+def test_search_improves_and_best_never_worsens(tmp_path):
+    exact = lambda p, k: quadratic(p, k, noise=0.0)  # noqa: E731
+    assert run(cfg_of(generations=12), tmp_path, objective=exact) == 0
+    h = np.loadtxt(tmp_path / "history.csv", delimiter=",", skiprows=1)
+    assert h.shape == (12, 7)
+    best_so_far = np.minimum.accumulate(h[:, 1])
+    assert np.all(np.diff(h[:, 1]) <= 0)  # elitism: the best of a generation never gets worse
+    assert best_so_far[-1] - 1 < 0.5 * (h[0, 1] - 1)  # distance to the target halved
+    best = json.loads((tmp_path / "best.json").read_text())
+    assert best["f"] == pytest.approx(best_so_far.min(), rel=1e-6)
+
+
+def test_resume_is_exact(tmp_path):
+    straight, split = tmp_path / "straight", tmp_path / "split"
+    assert run(cfg_of(generations=6, runs=2), straight) == 0
+    assert run(cfg_of(generations=3, runs=2), split) == 0
+    assert run(cfg_of(generations=6, runs=2), split) == 0  # continues from the checkpoint at 3
+    for name in ("run_0", "run_1"):
+        assert files(straight / name) == files(split / name)
+    assert len((split / "run_0" / "history.csv").read_text().splitlines()) == 7
+
+
+def slow_quadratic(params, keys):
+    """The quadratic problem, taking ~0.25 s per generation on the host (so a signal can land
+    in the middle of one)."""
+
+    def sleep(x):
+        import time
+
+        time.sleep(0.25)
+        return x
+
+    f = quadratic(params, keys)
+    return f._replace(f=jax.pure_callback(sleep, jax.ShapeDtypeStruct(f.f.shape, f.f.dtype), f.f))
+
+
+def test_sigterm_mid_generation_checkpoints_and_resumes_exactly(tmp_path):
+    straight, cut = tmp_path / "straight", tmp_path / "cut"
+    cfg = cfg_of(generations=8, every=100)  # no periodic checkpoint: only the interrupt writes one
+    assert run(cfg, straight) == 0
+    timers = []
+
+    def log(message):  # 0.1 s into the generation after the second one: mid-generation
+        if message.startswith("gen    2/") and not timers:
+            timers.append(threading.Timer(0.1, os.kill, (os.getpid(), signal.SIGTERM)))
+            timers[0].start()
+
+    code = Search(cfg, cut, objective=slow_quadratic, plot=False, log=log).run()
+    timers[0].join()
+    assert code == 143
+    done = len((cut / "history.csv").read_text().splitlines()) - 1
+    assert done == 2
+    assert sorted(p.name for p in (cut / "checkpoints").iterdir() if p.name.isdigit()) == [str(done)]
+    assert run(cfg, cut, objective=slow_quadratic) == 0
+    assert files(straight) == files(cut)
+
+
+def test_nan_individual_ranks_last_and_the_run_goes_on(tmp_path):
+    def with_nan(params, keys):
+        fit = quadratic(params, keys)
+        return fit._replace(f=fit.f.at[:, 0].set(jnp.nan), diverged=fit.diverged.at[:, 0].set(True))
+
+    assert run(cfg_of(generations=5), tmp_path, objective=with_nan) == 0
+    h = np.loadtxt(tmp_path / "history.csv", delimiter=",", skiprows=1)
+    assert np.all(h[:, 6] == 1)  # one diverged individual per generation, counted
+    assert np.all(np.isfinite(h[:, 1:6]))  # statistics over the others
+    best = json.loads((tmp_path / "best.json").read_text())
+    assert np.isfinite(best["f"]) and best["f"] == pytest.approx(h[:, 1].min(), rel=1e-6)
+
+
+def test_config_file_round_trip_and_errors():
+    cfg = SearchConfig()
+    assert loads(dumps(cfg)) == cfg
+    with pytest.raises(ConfigError, match="unknown config key ga.popsize"):
+        loads("[ga]\npopsize = 3\n")
+    with pytest.raises(ConfigError, match="unknown config section"):
+        loads("[gaa]\npopulation = 3\n")
+    with pytest.raises(ConfigError, match="ga.population must be an integer"):
+        loads("[ga]\npopulation = 3.5\n")
+
+
+def digest(folder: Path) -> dict:
+    return {str(p.relative_to(folder)): hashlib.sha256(p.read_bytes()).hexdigest()
+            for p in sorted(folder.rglob("*")) if p.is_file()}
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--set", "ga.popsize=3"], "unknown config key ga.popsize"),
+    (["--population", "-4"], "population must be at least 2"),
+    (["--population", "8", "--set", "ga.truncation_rank=9"], "truncation_rank k_t must be in 1..population"),
+    (["--floor", "mud"], "floor kind must be 'soft' or 'hard'"),
+    (["--seed", "1"], "holds a search with another config (differs in run.seed)"),
+    (["--resume", "--duration", "2"], "differs in objective.duration"),
+])
+def test_bad_input_exits_nonzero_with_one_line_and_writes_nothing(tmp_path, capsys, argv, message):
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "config.toml").write_text(dumps(SearchConfig()))
+    (out / "history.csv").write_text("keep me\n")
+    before = digest(out)
+    code = main(argv + ["--out", str(out)])
+    err = capsys.readouterr().err.strip()
+    assert code != 0
+    assert len(err.splitlines()) == 1 and message in err, err
+    assert digest(out) == before
+
+
+def test_resume_without_a_search_is_an_error(tmp_path, capsys):
+    assert main(["--resume", "--out", str(tmp_path / "nothing")]) == 2
+    assert "holds no search" in capsys.readouterr().err
+    assert not (tmp_path / "nothing").exists()
+
+
+def test_corrupt_checkpoint_falls_back_to_the_previous(tmp_path):
+    cfg = cfg_of(generations=4, every=2)
+    assert run(cfg, tmp_path) == 0  # checkpoints at 2 and 4
+    newest = tmp_path / "checkpoints" / "4"
+    for p in newest.rglob("*"):
+        if p.is_file():
+            p.write_bytes(b"\0garbage")  # truncated/corrupt
+    messages = []
+    cfg6 = cfg_of(generations=6, every=2)
+    assert Search(cfg6, tmp_path, objective=quadratic, plot=False, log=messages.append).run() == 0
+    assert any("checkpoint" in m and "unreadable" in m for m in messages), messages
+    assert any("resuming" in m and "generation 2" in m for m in messages), messages
+    straight = tmp_path.parent / (tmp_path.name + "_straight")
+    assert run(cfg6, straight) == 0
+    assert files(straight) == files(tmp_path)  # generations 3-4 were redone identically
+
+
+def test_cli_end_to_end_on_the_hard_floor(tmp_path):
+    """The real rollout: every output file is written, and re-running continues the search."""
+    out = tmp_path / "cli"
+    env = dict(os.environ, JAX_COMPILATION_CACHE_DIR=str(tmp_path / "jax_cache"))
+    def cmd(generations):
+        return [sys.executable, "-m", "snake_mjx.search", "--population", "4", "--generations",
+                str(generations), "--duration", "1", "--out", str(out)]
+
+    r = subprocess.run(cmd(2), capture_output=True, text=True, env=env, timeout=900)
+    assert r.returncode == 0, r.stderr[-2000:]
+    lines = [ln for ln in r.stdout.splitlines() if "gen " in ln and "best f" in ln]
+    assert len(lines) == 2 and "ETA" in lines[-1]
+    for name in ("history.csv", "best.json", "config.toml", "convergence.png", "top_view.png"):
+        assert (out / name).stat().st_size > 0, name
+    best = json.loads((out / "best.json").read_text())
+    assert set(best) >= {"W_t-p", "F_y-b", "f", "V", "P", "generation"}
+    assert np.isfinite(best["f"]) and best["V"] > 0
+    r = subprocess.run(cmd(3), capture_output=True, text=True, env=env, timeout=900)
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert "resuming" in r.stdout
+    assert len((out / "history.csv").read_text().splitlines()) == 4
