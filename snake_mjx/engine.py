@@ -11,6 +11,7 @@ the state it starts from: resuming from a checkpoint repeats the uninterrupted r
 
 from __future__ import annotations
 
+import functools
 from typing import Callable, NamedTuple, Optional
 
 import jax
@@ -20,6 +21,7 @@ import numpy as np
 from snake_mjx import ga
 from snake_mjx.config import GAConfig, SearchConfig
 from snake_mjx.floor import FloorParams
+from snake_mjx.sharding import over_devices
 
 # Columns of a run's history (one row per generation); f statistics are over finite f.
 HISTORY_FIELDS = ("generation", "best_f", "mean_f", "worst_f", "best_V", "best_P", "diverged")
@@ -72,8 +74,13 @@ def history_rows(generation: jax.Array, fit: Fitness) -> jax.Array:
                       take(fit.V), take(fit.P), jnp.sum(~ok, 1).astype(jnp.float32)], axis=1)
 
 
-def make_generation(cfg: GAConfig, objective: Objective, run_keys: jax.Array):
-    """Jitted `state -> (next state, history rows (R, k))`: one generation of every run."""
+@functools.lru_cache(maxsize=16)
+def make_generation(cfg: GAConfig, objective: Objective, seeds: tuple):
+    """Jitted `state -> (next state, history rows (R, k))`: one generation of every run.
+
+    Cached on its (hashable) arguments, so searches of one config in one process share the
+    compiled program (a resumed or repeated run compiles nothing)."""
+    run_keys = eval_keys(seeds)
 
     def generation(state: SearchState):
         params = jax.vmap(lambda s: ga.ask(s, cfg))(state.ga)  # (R, P, 10)
@@ -115,37 +122,77 @@ def from_tree(tree: dict) -> tuple[SearchState, np.ndarray]:
     return state, np.asarray(tree["history"], np.float32)
 
 
-def rollout_objective(cfg: SearchConfig, floors: Optional[FloorParams] = None,
-                      aggregate: str = "mean") -> Objective:
-    """The batched rollout as an Objective: f, V, P of every individual of every run.
-
-    `floors` holds each run's floor set as FloorParams of shape (R, F) (None: every run on
-    `cfg.floor`); each individual is simulated on its run's F floors and its f is the mean (or,
-    with aggregate='max', the worst) over them, V and P the mean. The whole batch R * P * F is
-    one `vmap`.
-    """
+@functools.lru_cache(maxsize=16)
+def flat_population(model, cpg_cfg, objective, feedback: bool):
+    """Jitted scores of a flat batch `(params (B, 10), keys (B, 2), floors (B,))`, the batch split
+    over every device (padding when it does not divide). Cached per configuration, so objectives
+    that differ only in how they arrange the batch share one compiled program when called
+    eagerly; inside another jit it is traced inline."""
     from snake_mjx.rollout import Rollout
     from snake_mjx.sim import Simulator
 
-    sim = Simulator(cfg.model)
-    ro = Rollout(sim, cfg.cpg, cfg.objective)
+    ro = Rollout(Simulator(model), cpg_cfg, objective)
+    return jax.jit(over_devices(lambda p, k, f: ro.population(p, k, f, feedback=feedback)))
+
+
+def aggregate_floors(f: jax.Array, how: str) -> jax.Array:
+    """f over the last (floor) axis: the mean, or the worst case ('max'); a diverged floor
+    (non-finite f) makes the individual's f inf either way."""
+    f = jnp.where(jnp.isfinite(f), f, jnp.inf)
+    return jnp.mean(f, -1) if how == "mean" else jnp.max(f, -1)
+
+
+def rollout_objective(cfg: SearchConfig, floors: Optional[FloorParams] = None,
+                      aggregate: Optional[str] = None) -> Objective:
+    """See `_rollout_objective`; the same config and floors give the same (cached) function."""
+    key = None if floors is None else tuple(
+        (tuple(np.shape(x)), tuple(np.asarray(x, np.float64).ravel().tolist())) for x in floors)
+    return _rollout_objective(cfg, key, aggregate)
+
+
+@functools.lru_cache(maxsize=16)
+def _rollout_objective(cfg: SearchConfig, floors_key, aggregate: Optional[str]) -> Objective:
+    """The batched rollout as an Objective: f, V, P of every individual of every run.
+
+    `floors` holds each run's floor set as FloorParams of shape (R, F) (None: every run on the
+    floors of `cfg.run.floor_E` / `floor_friction`, or on `cfg.floor`); each individual is
+    simulated on its run's F floors and its f is the mean (or, with aggregate='max', the worst)
+    over them, V and P the mean. The whole batch R * P * F is one `vmap` (`flat_population`).
+    `aggregate` defaults to `cfg.run.aggregate`.
+    """
+    from snake_mjx.floor import floor_set
+
+    shared = floor_set(cfg.floor, cfg.robot, cfg.run.floor_E, cfg.run.floor_friction)  # (F,)
+    floors = None if floors_key is None else FloorParams(
+        *(jnp.asarray(np.reshape(v, shape), jnp.float32) for shape, v in floors_key))
+    if aggregate is None:
+        aggregate = cfg.run.aggregate
     if aggregate not in ("mean", "max"):
         raise ValueError(f"aggregate must be 'mean' or 'max', got {aggregate!r}")
+
+    population = flat_population(cfg.model, cfg.cpg, cfg.objective, cfg.run.feedback)
 
     def objective(params, keys):
         R, P, n = params.shape
         fl = floors
         if fl is None:
-            fl = jax.tree.map(lambda x: jnp.broadcast_to(x, (R, 1)), sim.default_params)
+            fl = jax.tree.map(lambda x: jnp.broadcast_to(x, (R, x.shape[0])), shared)
         F = fl.spring_constant.shape[1]
         flat_params = jnp.broadcast_to(params[:, :, None], (R, P, F, n)).reshape(-1, n)
         flat_keys = jnp.broadcast_to(keys[:, :, None], (R, P, F, keys.shape[-1])).reshape(-1, keys.shape[-1])
         flat_floor = jax.tree.map(lambda x: jnp.broadcast_to(x[:, None], (R, P, F)).reshape(-1), fl)
-        s = ro.population(flat_params, flat_keys, flat_floor, feedback=cfg.run.feedback)
+        s = population(flat_params, flat_keys, flat_floor)
         shape = lambda x: x.reshape(R, P, F)  # noqa: E731
         f, V, Pw, div = shape(s.f), shape(s.V), shape(s.P), shape(s.diverged)
-        f = jnp.where(jnp.isfinite(f), f, jnp.inf)
-        agg_f = jnp.mean(f, -1) if aggregate == "mean" else jnp.max(f, -1)
-        return Fitness(agg_f, jnp.mean(V, -1), jnp.mean(Pw, -1), jnp.any(div, -1))
+        return Fitness(aggregate_floors(f, aggregate), jnp.mean(V, -1), jnp.mean(Pw, -1),
+                       jnp.any(div, -1))
 
     return objective
+
+
+def floor_set_per_run(cfg: SearchConfig, frictions=(), youngs_moduli=()) -> FloorParams:
+    """(R, 1) FloorParams: run r on the r-th of these floors (a sweep's one floor per run)."""
+    from snake_mjx.floor import floor_set
+
+    return jax.tree.map(lambda x: x[:, None], floor_set(cfg.floor, cfg.robot, youngs_moduli, frictions))
+

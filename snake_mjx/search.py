@@ -46,7 +46,11 @@ RESUMABLE_CHANGES = ("ga.generations", "run.checkpoint_every", "run.keep_checkpo
 
 
 class Interrupted(Exception):
-    """SIGTERM arrived (Ctrl-C arrives as KeyboardInterrupt)."""
+    """SIGTERM or SIGINT (Ctrl-C) arrived; `signum` says which."""
+
+    def __init__(self, signum: int):
+        super().__init__(signal.Signals(signum).name)
+        self.signum = signum
 
 
 # ---- outputs ------------------------------------------------------------------------------------
@@ -102,9 +106,8 @@ class Search:
 
     def run(self) -> int:
         import jax
-        import jax.numpy as jnp
 
-        from snake_mjx import engine
+        from snake_mjx import engine, sharding
         from snake_mjx.checkpoint import Checkpoints
 
         cfg, out = self.cfg, self.out
@@ -123,25 +126,33 @@ class Search:
         else:
             state, history = engine.from_tree(restored[1])
             self.log(f"resuming {out} from checkpoint at generation {restored[0]}")
-        # Commit to the device: jit keys its cache on committed-ness, so an uncommitted first
-        # state would compile the generation twice (once for it, once for its successors).
-        state = jax.device_put(state, jax.devices()[0])
+        # Commit to the devices: jit keys its cache on placement, so an uncommitted first state
+        # would compile the generation twice (once for it, once for its successors).
+        state = sharding.replicate(state)
         write_atomic(out / "config.toml", dumps(cfg))
         objective = self.objective or engine.rollout_objective(cfg)
-        step = engine.make_generation(cfg.ga, objective, engine.eval_keys(self.seeds))
+        step = engine.make_generation(cfg.ga, objective, tuple(self.seeds))
         done = int(np.asarray(state.ga.generation)[0])
         total = cfg.ga.generations
+        devices = jax.devices()
+        where = f"{devices[0]}" + (f" and {len(devices) - 1} more devices" if len(devices) > 1 else "")
         self.log(f"search: {len(self.seeds)} run(s) x {cfg.ga.population} individuals on the "
                  f"{cfg.floor.kind} floor, T = {cfg.objective.duration:g} s, generations "
-                 f"{done}/{total}, device {jax.devices()[0]}")
-        previous = signal.signal(signal.SIGTERM, _raise_interrupted)
+                 f"{done}/{total}, on {where}")
+        # A signal only sets a flag (an exception raised inside a running XLA computation, e.g.
+        # in a host callback, would be lost in it); the loop stops at the next check: while
+        # waiting for the device (the unfinished generation is dropped) or after a generation.
+        stop: list[int] = []
+        handler = lambda signum, frame: stop.append(signum)  # noqa: E731
+        previous = {sig: signal.signal(sig, handler) for sig in (signal.SIGTERM, signal.SIGINT)}
         times = []
         code = 0
         try:
             while done < total:
                 t0 = time.perf_counter()
                 nxt, rows = step(state)
-                _wait(rows)  # interruptible: signals are handled while the device works
+                if not _wait(rows, stop):
+                    raise Interrupted(stop[0])
                 rows = np.asarray(rows)
                 state, history = nxt, np.concatenate([history, rows[:, None]], axis=1)
                 done += 1
@@ -150,8 +161,10 @@ class Search:
                 self._write(state, history)
                 if done % cfg.run.checkpoint_every == 0 or done == total:
                     ckpt.save(done, engine.to_tree(state, history))
-        except (KeyboardInterrupt, Interrupted) as e:
-            code = 130 if isinstance(e, KeyboardInterrupt) else 143
+                if stop:
+                    raise Interrupted(stop[0])
+        except Interrupted as e:
+            code = 128 + e.signum  # 143 for SIGTERM, 130 for SIGINT, as a shell reports them
             if done == 0:
                 self.log("interrupted before the first generation finished: nothing to keep")
             else:
@@ -159,7 +172,8 @@ class Search:
                 self.log(f"interrupted: checkpoint at generation {done} in {ckpt.directory}; "
                          f"re-run the same command (or add --resume) to continue")
         finally:
-            signal.signal(signal.SIGTERM, previous)
+            for sig, h in previous.items():
+                signal.signal(sig, h)
             ckpt.close()
         if code == 0:
             self._finish(state, history)
@@ -176,7 +190,12 @@ class Search:
                      f"{times[-1]:7.2f} s/gen  ETA {_clock(eta)}")
 
     def _write(self, state, history: np.ndarray) -> None:
+        import jax
+
         from snake_mjx import ga
+
+        if jax.process_index() != 0:  # multi-host: the GA state is the same everywhere; one writes
+            return
 
         params = np.asarray(ga.decode(state.ga.best_genome, self.cfg.ga.bits))
         for i, d in enumerate(run_dirs(self.out, self.names)):
@@ -200,17 +219,16 @@ class Search:
         self.log(f"wrote {self.out}")
 
 
-def _raise_interrupted(signum, frame):
-    raise Interrupted()
-
-
-def _wait(x) -> None:
-    """Block until `x` is computed, in short sleeps so that Python signal handlers can run."""
+def _wait(x, stop: list) -> bool:
+    """Wait until `x` is computed (True), or until a signal sets `stop` first (False)."""
     import jax
 
     leaves = jax.tree.leaves(x)
     while not all(leaf.is_ready() for leaf in leaves):
+        if stop:
+            return False
         time.sleep(0.02)
+    return True
 
 
 def _clock(seconds: float) -> str:
@@ -224,11 +242,9 @@ class _Parser(argparse.ArgumentParser):
         self.exit(2, f"error: {message} (see --help)\n")
 
 
-def parser() -> argparse.ArgumentParser:
-    p = _Parser(prog="python -m snake_mjx.search", description=__doc__,
-                formatter_class=argparse.RawDescriptionHelpFormatter)
+def add_config_arguments(p: argparse.ArgumentParser) -> None:
+    """The options that set SearchConfig values (shared with `snake_mjx.sweep`)."""
     p.add_argument("--config", help="TOML file with any of the sections of config.toml")
-    p.add_argument("--floor", help="soft or hard (floor.kind)")
     p.add_argument("--population", type=int, help="individuals per generation (ga.population)")
     p.add_argument("--generations", type=int, help="generations to run in total (ga.generations)")
     p.add_argument("--duration", type=float, help="T in seconds (objective.duration)")
@@ -237,26 +253,44 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--no-feedback", action="store_true", help="cut the tactile feedback (run.feedback)")
     p.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE",
                    help="set any config value, e.g. --set ga.mutation_rate=0.01 (repeatable)")
-    p.add_argument("--out", default="runs/search", help="output folder (default runs/search)")
     p.add_argument("--resume", action="store_true",
                    help="continue the search in --out from its latest checkpoint (error if none)")
+
+
+def parser() -> argparse.ArgumentParser:
+    p = _Parser(prog="python -m snake_mjx.search", description=__doc__,
+                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--floor", help="soft or hard (floor.kind)")
+    add_config_arguments(p)
+    p.add_argument("--floors", help="robust objective: Young's moduli (Pa) of several soft floors, "
+                                    "e.g. 3e3,8.75e3,3e4, every individual scored on all (run.floor_E)")
+    p.add_argument("--aggregate", choices=("mean", "max"), help="f over --floors: mean or worst case")
+    p.add_argument("--out", default="runs/search", help="output folder (default runs/search)")
     p.add_argument("--no-top-view", action="store_true", help="skip the final top-view rollout")
     return p
 
 
-def resolve(a: argparse.Namespace) -> SearchConfig:
+def resolve(a: argparse.Namespace, out: Optional[Path] = None, check: bool = True) -> SearchConfig:
     """The configuration of a command line: defaults <- --config <- flags (later wins); with
-    --resume the base is the config saved in --out. Raises ConfigError."""
-    out = Path(a.out)
+    --resume the base is the config saved in `out` (default --out), and with `check` it must
+    match a config saved there. Raises ConfigError."""
+    out = Path(a.out) if out is None else out
     saved_path = out / "config.toml"
     if a.resume and not saved_path.exists():
         raise ConfigError(f"--resume: {out} holds no search (no config.toml)")
     cfg = load(saved_path) if a.resume else SearchConfig()
     if a.config:
         cfg = load(a.config, cfg)
+    floors = getattr(a, "floors", None)
+    if floors is not None:
+        try:
+            floors = [float(x) for x in floors.split(",") if x.strip()]
+        except ValueError:
+            raise ConfigError(f"--floors expects comma-separated numbers, got {a.floors!r}") from None
     flags: dict[str, dict] = {}
     for section, key, value in [
-        ("floor", "kind", a.floor), ("ga", "population", a.population),
+        ("floor", "kind", getattr(a, "floor", None)), ("run", "floor_E", floors),
+        ("run", "aggregate", getattr(a, "aggregate", None)), ("ga", "population", a.population),
         ("ga", "generations", a.generations), ("objective", "duration", a.duration),
         ("run", "seed", a.seed), ("run", "runs", a.runs),
         ("run", "feedback", False if a.no_feedback else None),
@@ -270,6 +304,16 @@ def resolve(a: argparse.Namespace) -> SearchConfig:
         # k_t follows the population (half of it) unless it is set explicitly
         flags["ga"]["truncation_rank"] = max(1, flags["ga"]["population"] // 2)
     cfg = apply(cfg, flags)
+    if cfg.run.floor_E and cfg.floor.kind != "soft":
+        raise ConfigError("run.floor_E (--floors) needs the soft floor: the hard floor has no stiffness")
+    if check:
+        check_saved_config(out, cfg)
+    return cfg
+
+
+def check_saved_config(out: Path, cfg: SearchConfig) -> None:
+    """ConfigError unless `out` is new or holds a search of `cfg` (up to RESUMABLE_CHANGES)."""
+    saved_path = out / "config.toml"
     if saved_path.exists():
         try:
             saved = load(saved_path)
@@ -279,7 +323,6 @@ def resolve(a: argparse.Namespace) -> SearchConfig:
         if diff:
             raise ConfigError(f"{out} holds a search with another config (differs in "
                               f"{', '.join(diff)}); choose another --out or use the same config")
-    return cfg
 
 
 def top_view_writer(cfg: SearchConfig, duration: Optional[float] = None):
@@ -308,6 +351,9 @@ def top_view_writer(cfg: SearchConfig, duration: Optional[float] = None):
 
 def main(argv=None) -> int:
     a = parser().parse_args(argv)
+    from snake_mjx import sharding
+
+    sharding.initialize()  # multi-host when the cluster variables are set (docs/scaling.md)
     try:
         cfg = resolve(a)
     except ConfigError as e:

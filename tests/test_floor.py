@@ -9,7 +9,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from conftest import MOTION_STEPS, SETTLE_STEPS
+from conftest import SETTLE_STEPS
 from snake_mjx.config import GRAVITY, ModelConfig
 from snake_mjx.sim import trace_of
 from snake_mjx.reference import block_qpos

@@ -5,7 +5,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from snake_mjx.config import ModelConfig, RobotConfig
+from snake_mjx.config import RobotConfig
 
 ROBOT = RobotConfig()
 

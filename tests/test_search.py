@@ -101,7 +101,9 @@ def test_sigterm_mid_generation_checkpoints_and_resumes_exactly(tmp_path):
     timers[0].join()
     assert code == 143
     done = len((cut / "history.csv").read_text().splitlines()) - 1
-    assert done == 2
+    # generation 3 was running: dropped if the device was still at work (asynchronous dispatch),
+    # kept if the CPU ran it synchronously and it had finished when the loop saw the signal
+    assert done in (2, 3)
     assert sorted(p.name for p in (cut / "checkpoints").iterdir() if p.name.isdigit()) == [str(done)]
     assert run(cfg, cut, objective=slow_quadratic) == 0
     assert files(straight) == files(cut)
