@@ -5,11 +5,10 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from snake_mjx.config import CPGConfig, FloorConfig, ModelConfig, ObjectiveConfig
+from snake_mjx.config import CPGConfig, ObjectiveConfig
 from snake_mjx.ga import GENE_HIGH, GENE_LOW
 from snake_mjx.reference import cpg_rollout_c
 from snake_mjx.rollout import Rollout
-from snake_mjx.sim import Simulator
 from test_cpg import load_params
 
 DURATION = 1.0
@@ -105,27 +104,3 @@ def test_diverged_simulation_is_flagged_not_scored():
     assert bool(s.diverged) and float(s.f) == np.inf
     s = score(jnp.zeros(3), jnp.array([0.3, 0.4, 0.0]), jnp.array(5.0), jnp.array(False), obj)
     assert float(s.V) == pytest.approx(0.5) and float(s.f) == pytest.approx(100 / 0.5 + 5.0)
-
-
-@pytest.fixture(scope="module")
-def soft_population():
-    """A soft-floor population with a different floor per member (E varies), 0.1 s."""
-    sim = Simulator(ModelConfig())
-    ro = Rollout(sim, objective=ObjectiveConfig(duration=0.1, settle_time=0.2))
-    return ro
-
-
-def test_soft_floor_population_with_per_member_floors(soft_population):
-    from snake_mjx.floor import floor_params
-
-    ro = soft_population
-    Es = [3e3, 8.75e3, 3e4]
-    floors = [floor_params(FloorConfig(youngs_modulus=E), ro.sim.cfg.robot) for E in Es]
-    batched = jax.tree.map(lambda *x: jnp.stack(x), *floors)
-    params = jnp.stack([jnp.asarray(load_params("soft"))] * 3)
-    keys = jnp.stack([jax.random.PRNGKey(0)] * 3)
-    res = jax.jit(lambda p, k, f: ro.population(p, k, f))(params, keys, batched)
-    assert not res.diverged.any()
-    # softer floor -> the robot sits deeper after settling
-    z = np.asarray(res.com_start[:, 2])
-    assert z[0] < z[1] < z[2]

@@ -1,0 +1,261 @@
+"""`python -m snake_mjx.sweep`: many floors in one batched device program (issue 6).
+
+Floors are Young's moduli E of the soft floor (Eq. 1: K = S E / L, C = 2 sqrt(M K)) and,
+optionally, contact frictions; every combination is one member of a batch axis beside the
+population, so changing E or friction never recompiles. The hard floor is a different model (a
+plane, no blocks): named `hard` in --E, it runs as a second program.
+
+  --mode evaluate --params FILE.json   f, V, P of fixed parameters on every floor (--runs each)
+  --mode search                        an independent GA per floor, all advancing together, with
+                                       the outputs and checkpoint resume of snake_mjx.search
+
+Outputs in --out: sweep.csv (one row per floor: E, friction, f, V, P, and in search mode the
+best parameters), sweep_fVP.png (f, V, P against E, log axis), sweep_params.png (search mode:
+each best parameter against E), and per floor the files of snake_mjx.search (search mode).
+
+    python -m snake_mjx.sweep --E 1e3:1e5:8,hard --mode evaluate --params experiments/params/table1_soft.json
+    python -m snake_mjx.sweep --E 1e3:1e5:8 --friction 0.5,1.0 --mode search --generations 30
+"""
+
+from __future__ import annotations
+
+import snake_mjx  # noqa: F401  (XLA flags before jax)
+
+import argparse
+import csv
+import dataclasses
+import io
+import json
+import sys
+from pathlib import Path
+from typing import NamedTuple, Optional
+
+import numpy as np
+
+from snake_mjx.config import SearchConfig
+from snake_mjx.configfile import ConfigError
+from snake_mjx.search import (Search, _Parser, add_config_arguments, check_saved_config, resolve,
+                              write_atomic)
+
+
+class Floor(NamedTuple):
+    """One sweep member: the soft floor with modulus E, or the hard floor; a contact friction."""
+
+    kind: str
+    E: Optional[float]
+    friction: float
+
+    @property
+    def name(self) -> str:
+        head = "hard" if self.kind == "hard" else f"E_{self.E:g}"
+        return f"{head}_mu_{self.friction:g}"
+
+
+def parse_moduli(text: str) -> list:
+    """'1e3,3e3,hard' or 'LOW:HIGH:N' (N log-spaced values, both ends included), comma-joined."""
+    values: list = []
+    for part in (p.strip() for p in text.split(",") if p.strip()):
+        try:
+            if part == "hard":
+                values.append("hard")
+            elif ":" in part:
+                lo, hi, n = part.split(":")
+                lo, hi, n = float(lo), float(hi), int(n)
+                if not (0 < lo < hi and n >= 2):
+                    raise ValueError
+                values += [float(x) for x in np.geomspace(lo, hi, n)]
+            else:
+                values.append(float(part))
+        except ValueError:
+            raise ConfigError(f"--E: cannot read {part!r} (numbers in Pa, LOW:HIGH:N, or hard)") from None
+    if not values:
+        raise ConfigError("--E needs at least one floor")
+    if any(v != "hard" and not v > 0 for v in values):
+        raise ConfigError("--E: moduli must be positive")
+    return values
+
+
+def floors_of(moduli: list, frictions: list[float], default_friction: float) -> list[Floor]:
+    frictions = frictions or [default_friction]
+    return [Floor("hard", None, mu) if E == "hard" else Floor("soft", float(E), mu)
+            for E in moduli for mu in frictions]
+
+
+def group_cfg(cfg: SearchConfig, kind: str) -> SearchConfig:
+    """`cfg` on the floor kind of a group, with no robust floor set of its own."""
+    run = dataclasses.replace(cfg.run, floor_E=(), floor_friction=())
+    return dataclasses.replace(cfg, floor=dataclasses.replace(cfg.floor, kind=kind), run=run)
+
+
+def floor_params_of(cfg: SearchConfig, floors: list[Floor]):
+    """(F,) FloorParams of a group of floors of one kind."""
+    from snake_mjx.floor import floor_set
+
+    Es = [f.E for f in floors] if floors[0].kind == "soft" else []
+    return floor_set(cfg.floor, cfg.robot, Es, [f.friction for f in floors])
+
+
+class SweepEvaluator:
+    """f, V, P of one parameter vector on F floors x `runs` perturbed starts, one jitted call.
+
+    `self.jitted` is compiled once per (F, runs); the floor numbers are arguments, so a new set
+    of E or friction values reuses it (`self.jitted._cache_size()` stays 1).
+    """
+
+    def __init__(self, cfg: SearchConfig):
+        import jax
+        import jax.numpy as jnp
+
+        from snake_mjx.rollout import Rollout
+        from snake_mjx.sim import Simulator
+
+        self.cfg = cfg
+        ro = Rollout(Simulator(cfg.model), cfg.cpg, cfg.objective)
+
+        def evaluate(params, keys, floors):
+            F, R = floors.spring_constant.shape[0], keys.shape[0]
+            flat_floor = jax.tree.map(lambda x: jnp.repeat(x, R), floors)
+            flat_keys = jnp.tile(keys, (F, 1))
+            flat_params = jnp.broadcast_to(params, (F * R, params.shape[-1]))
+            s = ro.population(flat_params, flat_keys, flat_floor, feedback=cfg.run.feedback)
+            return jax.tree.map(lambda x: x.reshape(F, R, *x.shape[1:]), s)
+
+        self.jitted = jax.jit(evaluate)
+
+    def __call__(self, params, floors, runs: int, seed: int):
+        import jax
+        import jax.numpy as jnp
+
+        keys = jax.random.split(jax.random.PRNGKey(seed), runs)
+        return jax.device_get(self.jitted(jnp.asarray(params, jnp.float32), keys, floors))
+
+
+def evaluate_rows(cfg: SearchConfig, floors: list[Floor], params, runs: int, seed: int) -> list[dict]:
+    """One row per floor (mean and std over runs that did not diverge)."""
+    rows = []
+    for kind in ("soft", "hard"):
+        group = [f for f in floors if f.kind == kind]
+        if not group:
+            continue
+        gcfg = group_cfg(cfg, kind)
+        score = SweepEvaluator(gcfg)(params, floor_params_of(gcfg, group), runs, seed)
+        for i, fl in enumerate(group):
+            ok = ~np.asarray(score.diverged[i])
+            row = {"kind": fl.kind, "E": fl.E if fl.E is not None else "", "friction": fl.friction}
+            for k in ("f", "V", "P"):
+                x = np.asarray(getattr(score, k)[i])[ok]
+                row[f"{k}_mean"] = float(x.mean()) if x.size else float("nan")
+                row[f"{k}_std"] = float(x.std()) if x.size else float("nan")
+            row["diverged"] = int((~ok).sum())
+            rows.append(row)
+    return rows
+
+
+def search_rows(cfg: SearchConfig, floors: list[Floor], out: Path, log=print) -> tuple[int, list[dict]]:
+    """An independent GA per floor (same seed, so the same first population on every floor),
+    all floors of one kind in one batch; returns (exit code, rows)."""
+    import jax
+
+    from snake_mjx.engine import rollout_objective
+
+    rows = []
+    for kind in ("soft", "hard"):
+        group = [f for f in floors if f.kind == kind]
+        if not group:
+            continue
+        gcfg = group_cfg(cfg, kind)
+        per_run = jax.tree.map(lambda x: x[:, None], floor_params_of(gcfg, group))  # (R, 1)
+        names = [f.name for f in group]
+        search = Search(gcfg, out / kind, objective=rollout_objective(gcfg, floors=per_run),
+                        names=names, seeds=[cfg.run.seed] * len(group), log=log)
+        code = search.run()
+        if code:
+            return code, rows
+        for fl, d in zip(group, search_dirs(out / kind, names)):
+            best = json.loads((d / "best.json").read_text())
+            rows.append({"kind": fl.kind, "E": fl.E if fl.E is not None else "", "friction": fl.friction,
+                         "f_mean": best["f"], "V_mean": best["V"], "P_mean": best["P"], **{
+                             k: v for k, v in best.items() if k not in ("f", "V", "P", "seed", "floor")}})
+    return 0, rows
+
+
+def search_dirs(out: Path, names: list[str]) -> list[Path]:
+    from snake_mjx.search import run_dirs
+
+    return run_dirs(out, names)
+
+
+def rows_csv(rows: list[dict]) -> str:
+    keys = list(dict.fromkeys(k for r in rows for k in r))
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, fieldnames=keys, lineterminator="\n")
+    w.writeheader()
+    for r in rows:
+        w.writerow({k: (f"{v:.9g}" if isinstance(v, float) else v) for k, v in r.items()})
+    return buf.getvalue()
+
+
+def main(argv=None) -> int:
+    p = _Parser(prog="python -m snake_mjx.sweep", description=__doc__,
+                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--E", required=True, help="Young's moduli: 1e3,3e3,... or LOW:HIGH:N (log), and/or hard")
+    p.add_argument("--friction", default="", help="contact frictions, e.g. 0.5,1.0 (default: [floor] friction)")
+    p.add_argument("--mode", choices=("evaluate", "search"), required=True)
+    p.add_argument("--params", help="--mode evaluate: JSON file with the 10 keys of Table 1")
+    p.add_argument("--out", default="runs/sweep")
+    add_config_arguments(p)
+    a = p.parse_args(argv)
+    out = Path(a.out)
+    try:
+        moduli = parse_moduli(a.E)
+        try:
+            frictions = [float(x) for x in a.friction.split(",") if x.strip()]
+        except ValueError:
+            raise ConfigError(f"--friction expects comma-separated numbers, got {a.friction!r}") from None
+        if any(not mu >= 0 for mu in frictions):
+            raise ConfigError("--friction values must be >= 0")
+        if a.mode == "evaluate" and not a.params:
+            raise ConfigError("--mode evaluate needs --params FILE.json")
+        saved = out / "soft" if (out / "soft" / "config.toml").exists() else out / "hard"
+        cfg = group_cfg(resolve(a, out=saved, check=False), "soft")  # groups checked below
+        floors = floors_of(moduli, frictions, cfg.floor.friction)
+        spec = {"mode": a.mode, "floors": [f._asdict() for f in floors], "params": a.params}
+        spec_path = out / "sweep.json"
+        if spec_path.exists() and json.loads(spec_path.read_text()) != spec:
+            raise ConfigError(f"{out} holds another sweep (its sweep.json differs); choose another --out")
+        if a.mode == "search":
+            for kind in {f.kind for f in floors}:
+                check_saved_config(out / kind, group_cfg(cfg, kind))
+    except ConfigError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    if a.mode == "evaluate":
+        from snake_mjx.params import ParamsError, load_params
+
+        try:
+            params = load_params(a.params)
+        except ParamsError as e:
+            print(f"error: {e}", file=sys.stderr)
+            return 2
+    out.mkdir(parents=True, exist_ok=True)
+    write_atomic(spec_path, json.dumps(spec, indent=2) + "\n")
+    if a.mode == "evaluate":
+        rows = evaluate_rows(cfg, floors, params, cfg.run.runs, cfg.run.seed)
+        code = 0
+        for r in rows:
+            print(f"{r['kind']:4} E {r['E'] or '-':>10} mu {r['friction']:4g}  f {r['f_mean']:10.3f} "
+                  f"+- {r['f_std']:8.3f}  V {r['V_mean']:.4f} m/s  P {r['P_mean']:7.3f} W  "
+                  f"diverged {r['diverged']}", flush=True)
+    else:
+        code, rows = search_rows(cfg, floors, out)
+    if rows:
+        write_atomic(out / "sweep.csv", rows_csv(rows))
+        from snake_mjx import plots
+
+        plots.sweep(rows, out, params=a.mode == "search")
+        print(f"wrote {out / 'sweep.csv'}")
+    return code
+
+
+if __name__ == "__main__":
+    sys.exit(main())

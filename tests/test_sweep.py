@@ -1,0 +1,105 @@
+"""Floor sweeps and the robust objective (issue 6): floors are a batch axis, no recompiles."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from snake_mjx import engine
+from snake_mjx.config import FloorConfig, GAConfig, ModelConfig, ObjectiveConfig, RunConfig, SearchConfig
+from snake_mjx.params import load_params
+from snake_mjx.rollout import Rollout
+from snake_mjx.sim import Simulator
+from snake_mjx.sweep import Floor, SweepEvaluator, floor_params_of, group_cfg, main, parse_moduli
+
+SHORT = ObjectiveConfig(duration=0.1, settle_time=0.2)
+TABLE1_SOFT = "experiments/params/table1_soft.json"
+
+
+def test_parse_moduli():
+    vals = parse_moduli("1e3:1e5:3,hard")
+    assert vals[-1] == "hard" and np.allclose(vals[:3], [1e3, 1e4, 1e5])
+    from snake_mjx.configfile import ConfigError
+
+    with pytest.raises(ConfigError):
+        parse_moduli("1e3:1e2:4")
+    with pytest.raises(ConfigError):
+        parse_moduli("soft")
+
+
+def test_soft_sweep_applies_each_members_floor_and_never_recompiles():
+    cfg = group_cfg(SearchConfig(objective=SHORT), "soft")
+    ev = SweepEvaluator(cfg)
+    params = load_params(TABLE1_SOFT)
+    swept = ev(params, floor_params_of(cfg, [Floor("soft", 3e3, 1.0), Floor("soft", 3e4, 1.0)]),
+               runs=1, seed=0)
+    assert not swept.diverged.any()
+    z = np.asarray(swept.com_start[:, 0, 2])
+    assert z[0] < z[1] - 0.003  # the softer floor: the robot rests deeper
+    # member 1's floor alone (twice, the same program): the same score as inside the sweep
+    alone = ev(params, floor_params_of(cfg, [Floor("soft", 3e4, 1.0)] * 2), runs=1, seed=0)
+    assert float(alone.f[0, 0]) == pytest.approx(float(swept.f[1, 0]), rel=1e-4)
+    # other moduli and frictions: the same compiled program
+    ev(params, floor_params_of(cfg, [Floor("soft", 1e3, 0.5), Floor("soft", 1e5, 0.8)]), runs=1, seed=0)
+    assert ev.jitted._cache_size() == 1
+
+
+def test_hard_sweep_member_equals_a_single_floor_run():
+    """A friction sweep on the hard floor: member k against Rollout.single on a model whose
+    own floor is member k's. Feedback off: on the hard floor the rigid chain's contact forces
+    are nearly indeterminate, so with feedback a batch of 2 and a batch of 1 round apart by
+    several % within 0.1 s (README, "Known limits"), which is not what this test is about."""
+    cfg = group_cfg(SearchConfig(objective=SHORT, run=RunConfig(feedback=False)), "hard")
+    params = load_params(TABLE1_SOFT)
+    swept = SweepEvaluator(cfg)(params, floor_params_of(cfg, [Floor("hard", None, 0.4),
+                                                              Floor("hard", None, 1.0)]), runs=1, seed=0)
+    ro = Rollout(Simulator(ModelConfig(floor=FloorConfig(kind="hard", friction=1.0))), cfg.cpg, SHORT)
+    key = jax.random.split(jax.random.PRNGKey(0), 1)[0]
+    alone = jax.jit(lambda p, k: ro.single(p, k, feedback=False))(jnp.asarray(params), key)
+    assert float(swept.f[1, 0]) == pytest.approx(float(alone.f), rel=1e-4)
+    assert float(swept.f[0, 0]) != pytest.approx(float(alone.f), rel=1e-3)  # friction matters
+
+
+def hard_cfg(generations: int, **run) -> SearchConfig:
+    return SearchConfig(objective=ObjectiveConfig(duration=0.2),
+                        ga=GAConfig(population=4, generations=generations, truncation_rank=2),
+                        run=RunConfig(checkpoint_every=1, **run))
+
+
+def test_robust_objective_is_the_mean_or_max_of_per_floor_f():
+    frictions = (0.4, 1.0)
+    cfg = hard_cfg(1, floor_friction=frictions)
+    params = jnp.broadcast_to(jnp.asarray(load_params(TABLE1_SOFT)), (1, 2, 10))
+    params = params.at[0, 1].multiply(0.5)
+    keys = jax.random.split(jax.random.PRNGKey(3), 2)[None]
+    # called eagerly, both objectives run one compiled flat batch of 4 (engine.flat_population)
+    robust = engine.rollout_objective(cfg)(params, keys)  # (1, 2) over both floors
+    # the same individuals, one floor per run
+    single = dataclasses.replace(cfg, run=RunConfig())
+    per_run = engine.floor_set_per_run(single, frictions)
+    per_floor = engine.rollout_objective(single, floors=per_run)(
+        jnp.concatenate([params, params]), jnp.concatenate([keys, keys]))  # (2 floors, 2)
+    np.testing.assert_allclose(robust.f[0], per_floor.f.mean(0), rtol=1e-5)
+    f = jnp.stack([per_floor.f[0], per_floor.f[1]], -1)
+    np.testing.assert_allclose(engine.aggregate_floors(f, "max"), per_floor.f.max(0))
+    assert float(engine.aggregate_floors(jnp.array([1.0, jnp.nan]), "mean")) == np.inf
+
+
+def test_sweep_search_resumes_exactly(tmp_path, capsys):
+    common = ["--E", "hard", "--friction", "0.5,1.0", "--mode", "search", "--population", "4",
+              "--duration", "0.2", "--set", "run.checkpoint_every=1"]
+    assert main(common + ["--generations", "2", "--out", str(tmp_path / "straight")]) == 0
+    assert main(common + ["--generations", "1", "--out", str(tmp_path / "split")]) == 0
+    assert main(common + ["--generations", "2", "--out", str(tmp_path / "split")]) == 0
+    assert "resuming" in capsys.readouterr().out
+    for name in ("hard/hard_mu_0.5/history.csv", "hard/hard_mu_1/best.json", "sweep.csv"):
+        assert (tmp_path / "straight" / name).read_text() == (tmp_path / "split" / name).read_text()
+    assert (tmp_path / "split" / "sweep_fVP.png").stat().st_size > 0
+    assert (tmp_path / "split" / "sweep_params.png").stat().st_size > 0
+    # another floor list into the same folder is refused
+    assert main(common[:2] + ["--friction", "0.3"] + common[4:] + ["--generations", "2", "--out",
+                str(tmp_path / "split")]) == 2
