@@ -3,7 +3,7 @@ PYTHON ?= python3
 VENV   ?= .venv
 PY     := $(VENV)/bin/python
 
-.PHONY: install test bench search figures clean
+.PHONY: install render-deps test bench search figures clean
 
 $(VENV)/.installed: pyproject.toml requirements-lock.txt
 	$(PYTHON) -m venv $(VENV)
@@ -12,10 +12,20 @@ $(VENV)/.installed: pyproject.toml requirements-lock.txt
 	$(PY) -m pip install -q --no-deps -e .
 	touch $@
 
-install: $(VENV)/.installed
+install: $(VENV)/.installed render-deps
 
+# MuJoCo's offscreen renderer needs OpenGL without a display: EGL (GPU drivers) or OSMesa. On
+# Debian/Ubuntu without either, install OSMesa (as root; prints what to do otherwise).
+render-deps:
+	@ldconfig -p | grep -q -e libOSMesa -e libEGL_nvidia || \
+	  { command -v apt-get >/dev/null && [ "$$(id -u)" = 0 ] && \
+	    (apt-get update -qq && apt-get install -y -qq libosmesa6 >/dev/null) ; } || \
+	  echo "warning: no OSMesa/EGL found; rendering needs 'apt-get install libosmesa6'"
+
+# Two workers (the CI machine has 2 cores); a test file stays on one worker so that its
+# compiled-once fixtures are compiled once. pytest's exit code 5 (no tests) fails the target.
 test: install
-	$(PY) -m pytest -q tests
+	$(PY) -m pytest -q -n 2 --dist loadfile tests
 
 bench: install
 	$(PY) -m snake_mjx.bench --out bench.json
@@ -24,6 +34,10 @@ bench: install
 # seconds per generation on a GPU. Pass options with ARGS="--floor soft --generations 50".
 search: install
 	$(PY) -m snake_mjx.search $(ARGS)
+
+# Every figure and table of docs/results.md from the committed results (no GPU needed).
+figures: install
+	$(PY) experiments/figures.py
 
 clean:
 	rm -rf $(VENV) .pytest_cache

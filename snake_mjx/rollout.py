@@ -58,36 +58,47 @@ class Rollout:
         zeros = jnp.zeros(self.sim.layout.n_joints)
         return jax.lax.fori_loop(0, self.n_settle, lambda _, s: self.sim.step(mx, s, zeros), state)
 
-    def single(self, params: jax.Array, key: jax.Array, floor: Optional[FloorParams] = None,
-               feedback: bool | jax.Array = True, trace: bool = False):
-        """Score (and optionally Trace) of one individual. Pure; vmap it for a population."""
-        sim, lay, obj = self.sim, self.sim.layout, self.objective
+    def start(self, params: jax.Array, key: jax.Array, floor: Optional[FloorParams] = None):
+        """(model, network, carry, com at t = 0) of one individual after settling."""
+        sim, lay = self.sim, self.sim.layout
         mx = sim.model_for(sim.default_params if floor is None else floor)
         net = cpg.network(params, lay.n_joints)
         state0 = self.settle(mx)
-        com0 = robot_com(lay, mx, state0.data)
         carry = Carry(state0, cpg.init_state(key, lay.n_joints + 1, self.cpg_cfg),
                       jnp.zeros(()), jnp.array(True))
+        return mx, net, carry, robot_com(lay, mx, state0.data)
+
+    def control_step(self, mx, net, feedback, c: Carry) -> tuple[Carry, Trace]:
+        """One step of Figure 8: sensors -> CPG (RK4) -> targets -> servo -> mjx.step -> power."""
+        sim, lay = self.sim, self.sim.layout
+        s = tactile(mx, c.sim.data, lay)
+        feed = cpg.feedback_input(net, s, feedback)
+        cs = cpg.rk4_step(c.cpg, net, feed, self.dt, self.cpg_cfg)
+        target = cpg.joint_targets(cs)
+        st = sim.step(mx, c.sim, target)
+        tau = applied_joint_torque(lay, st.data)
+        p = power(tau, self.objective)
+        finite = c.finite & jnp.all(jnp.isfinite(st.data.qpos)) & jnp.isfinite(p)
+        tr = Trace(robot_com(lay, mx, st.data), st.data.xpos[lay.link_body], target,
+                   st.data.qpos[lay.joint_qpos], cpg.output(cs), s, tau, p)
+        return Carry(st, cs, c.work + p * self.dt, finite), tr
+
+    def single(self, params: jax.Array, key: jax.Array, floor: Optional[FloorParams] = None,
+               feedback: bool | jax.Array = True, trace: bool = False):
+        """Score (and optionally Trace) of one individual. Pure; vmap it for a population."""
+        mx, net, carry, com0 = self.start(params, key, floor)
 
         def body(c: Carry, _):
-            s = tactile(mx, c.sim.data, lay)
-            feed = cpg.feedback_input(net, s, feedback)
-            cs = cpg.rk4_step(c.cpg, net, feed, self.dt, self.cpg_cfg)
-            target = cpg.joint_targets(cs)
-            st = sim.step(mx, c.sim, target)
-            tau = applied_joint_torque(lay, st.data)
-            p = power(tau, obj)
-            finite = c.finite & jnp.all(jnp.isfinite(st.data.qpos)) & jnp.isfinite(p)
-            out = None
-            if trace:
-                out = Trace(robot_com(lay, mx, st.data), st.data.xpos[lay.link_body], target,
-                            st.data.qpos[lay.joint_qpos], cpg.output(cs), s, tau, p)
-            return Carry(st, cs, c.work + p * self.dt, finite), out
+            c, tr = self.control_step(mx, net, feedback, c)
+            return c, (tr if trace else None)  # unused trace fields are dropped by XLA
 
         carry, tr = jax.lax.scan(body, carry, None, length=self.n_steps)
-        com1 = robot_com(lay, mx, carry.sim.data)
-        result = score(com0, com1, carry.work, ~carry.finite, obj)
+        result = self.finish(mx, com0, carry)
         return (result, tr) if trace else result
+
+    def finish(self, mx, com0: jax.Array, carry: Carry) -> Score:
+        com1 = robot_com(self.sim.layout, mx, carry.sim.data)
+        return score(com0, com1, carry.work, ~carry.finite, self.objective)
 
     def population(self, params: jax.Array, keys: jax.Array, floor: Optional[FloorParams] = None,
                    feedback: bool = True) -> Score:

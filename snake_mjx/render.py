@@ -1,0 +1,256 @@
+"""`python -m snake_mjx.render`: video and plots of a parameter set on a floor (issue 7).
+
+    python -m snake_mjx.render --params experiments/params/table1_soft.json --floor soft \\
+        --duration 10 --out gait.mp4 [--gif] [--plot]
+
+The rollout is the search's own (`Rollout.control_step` in a jitted scan) with the state kept
+every video frame; frames are drawn by MuJoCo's renderer offscreen from the simulated model
+itself, the near-robot blocks at their simulated heights, with a camera that follows the robot
+and a caption of time, V and P so far. OpenGL: MUJOCO_GL if set, else EGL, else OSMesa (Debian
+or Ubuntu: `apt-get install libosmesa6`; `make render-deps` does it).
+
+--plot writes beside the video: <stem>_top_view.png (links from above, Figures 12-13 style),
+<stem>_joints.png (joint targets and angles, CPG outputs), <stem>_tactile.png (the 15 s_i as a
+heat map over time), <stem>_power.png (per-joint electrical power) and <stem>_trace.npz (the
+data behind them).
+"""
+
+from __future__ import annotations
+
+import snake_mjx  # noqa: F401  (XLA flags before jax)
+
+import argparse
+import os
+import subprocess
+import sys
+from pathlib import Path
+from typing import NamedTuple
+
+import numpy as np
+
+GL_BACKENDS = ("egl", "osmesa")
+_PROBE = ("import mujoco; m = mujoco.MjModel.from_xml_string('<mujoco><worldbody><geom size=\".1\"/>"
+          "</worldbody></mujoco>'); r = mujoco.Renderer(m, 8, 8); d = mujoco.MjData(m); "
+          "mujoco.mj_forward(m, d); r.update_scene(d); r.render()")
+
+
+class RenderError(RuntimeError):
+    """Rendering cannot work on this machine (the message says what to install)."""
+
+
+def choose_gl() -> str:
+    """The first offscreen OpenGL backend that renders here: MUJOCO_GL if set, else EGL, else
+    OSMesa. Each candidate is tried in a subprocess, because a failed OpenGL initialisation
+    cannot be undone in-process; the answer is kept in MUJOCO_GL for later calls."""
+    if os.environ.get("MUJOCO_GL"):
+        return os.environ["MUJOCO_GL"].lower()
+    for gl in GL_BACKENDS:
+        env = dict(os.environ, MUJOCO_GL=gl, PYOPENGL_PLATFORM=gl)
+        r = subprocess.run([sys.executable, "-c", _PROBE], env=env, capture_output=True, timeout=120)
+        if r.returncode == 0:
+            os.environ["MUJOCO_GL"] = gl
+            return gl
+    raise RenderError("no offscreen OpenGL works here: neither EGL (a GPU driver's libEGL) nor "
+                      "OSMesa; install OSMesa with `apt-get install libosmesa6` (Debian/Ubuntu) "
+                      "or set MUJOCO_GL")
+
+
+def gl_context(gl: str, width: int, height: int):
+    """A current OpenGL context of backend `gl` (independent of which mujoco imported first)."""
+    os.environ.setdefault("PYOPENGL_PLATFORM", gl)
+    if gl == "egl":
+        from mujoco.egl import GLContext
+    elif gl == "osmesa":
+        from mujoco.osmesa import GLContext
+    elif gl == "glfw":
+        from mujoco.glfw import GLContext
+    else:
+        raise RenderError(f"unknown MUJOCO_GL={gl!r}: use egl, osmesa or glfw")
+    ctx = GLContext(width, height)
+    ctx.make_current()
+    return ctx
+
+
+class Frames(NamedTuple):
+    """The state every video frame (leading axis: frame)."""
+
+    time: np.ndarray  # (n,) s since t = 0
+    qpos: np.ndarray  # (n, nq)
+    block_pos: np.ndarray  # (n, n_links, S, 3) or (n, 0)
+    com: np.ndarray  # (n, 3)
+    work: np.ndarray  # (n,) J so far
+
+
+def rollout_frames(cfg, params, *, seed: int = 0, feedback: bool = True, fps: int = 30):
+    """(Frames, Trace (every step), Score, Rollout) of one traced rollout of `params`."""
+    import jax
+    import jax.numpy as jnp
+
+    from snake_mjx.rollout import Rollout
+    from snake_mjx.sim import Simulator, robot_com
+
+    ro = Rollout(Simulator(cfg.model), cfg.cpg, cfg.objective)
+    per_frame = max(1, int(round(1.0 / (fps * ro.dt))))
+    n_frames = ro.n_steps // per_frame
+
+    def run(p, key):
+        mx, net, carry, com0 = ro.start(p, key)
+
+        def step(ci, _):
+            return ro.control_step(mx, net, feedback, ci)
+
+        def frame(c, _):
+            c, tr = jax.lax.scan(step, c, None, length=per_frame)
+            pool = c.sim.pool
+            blocks = pool.block_pos if pool is not None else jnp.zeros((0,))
+            shot = (c.sim.data.qpos, blocks, robot_com(ro.sim.layout, mx, c.sim.data), c.work)
+            return c, (shot, tr)
+
+        c, (shots, tr) = jax.lax.scan(frame, carry, None, length=n_frames)
+        c, rest = jax.lax.scan(step, c, None, length=ro.n_steps - n_frames * per_frame)
+        tr = jax.tree.map(lambda x, y: jnp.concatenate([x.reshape(-1, *x.shape[2:]), y]), tr, rest)
+        return ro.finish(mx, com0, c), shots, tr, com0  # the whole T: the same Score as single()
+
+    score, shots, tr, com0 = jax.device_get(jax.jit(run)(jnp.asarray(params), jax.random.PRNGKey(seed)))
+    qpos, blocks, com, work = (np.asarray(x) for x in shots)
+    t = (np.arange(n_frames) + 1) * per_frame * ro.dt
+    return Frames(t, qpos, blocks, com, work), tr, score, ro, np.asarray(com0)
+
+
+def render_video(ro, frames: Frames, com0: np.ndarray, path: Path, *, width=640, height=480,
+                 fps=30, gif=False, title="") -> list[Path]:
+    """Draw every frame with MuJoCo's renderer; write MP4 (and GIF). Returns the files."""
+    gl = choose_gl()
+    import imageio.v2 as imageio
+    import mujoco
+    from PIL import Image, ImageDraw
+
+    m = ro.sim.mj_model
+    lay = ro.sim.layout
+    d = mujoco.MjData(m)
+    m.vis.global_.offwidth = max(m.vis.global_.offwidth, width)
+    m.vis.global_.offheight = max(m.vis.global_.offheight, height)
+    ctx = gl_context(gl, width, height)
+    con = mujoco.MjrContext(m, mujoco.mjtFontScale.mjFONTSCALE_100)
+    mujoco.mjr_setBuffer(mujoco.mjtFramebuffer.mjFB_OFFSCREEN, con)
+    scene, opt = mujoco.MjvScene(m, maxgeom=4000), mujoco.MjvOption()
+    viewport = mujoco.MjrRect(0, 0, width, height)
+    cam = mujoco.MjvCamera()
+    cam.type = mujoco.mjtCamera.mjCAMERA_FREE
+    cam.distance, cam.elevation, cam.azimuth = 1.6, -35.0, 135.0
+    block_body = np.asarray(lay.block_body).ravel() if ro.sim.pool is not None else None
+    rgb = np.zeros((height, width, 3), np.uint8)
+    images = []
+    for i in range(len(frames.time)):
+        d.qpos[:] = frames.qpos[i]
+        if block_body is not None:
+            m.body_pos[block_body] = frames.block_pos[i].reshape(-1, 3)
+        mujoco.mj_kinematics(m, d)
+        cam.lookat[:] = frames.com[i]
+        mujoco.mjv_updateScene(m, d, opt, None, cam, mujoco.mjtCatBit.mjCAT_ALL, scene)
+        mujoco.mjr_render(viewport, scene, con)
+        mujoco.mjr_readPixels(rgb, None, viewport, con)
+        img = Image.fromarray(np.flipud(rgb))
+        t = frames.time[i]
+        V = np.linalg.norm((frames.com[i] - com0)[:2]) / t
+        P = frames.work[i] / t
+        caption = f"t = {t:5.2f} s   V = {V:.3f} m/s   P = {P:6.2f} W"
+        draw = ImageDraw.Draw(img)
+        for k, text in enumerate([caption] + ([title] if title else [])):
+            draw.text((9, 9 + 14 * k), text, fill=(0, 0, 0))
+            draw.text((8, 8 + 14 * k), text, fill=(255, 255, 255))
+        images.append(np.asarray(img))
+    con.free()
+    ctx.free()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    written = [path]
+    imageio.mimwrite(path, images, fps=fps, macro_block_size=8)
+    if gif:
+        gif_path = path.with_suffix(".gif")
+        imageio.mimwrite(gif_path, images[:: max(1, fps // 10)], duration=1000 * max(1, fps // 10) / fps, loop=0)
+        written.append(gif_path)
+    return written
+
+
+def write_plots(tr, dt: float, stem: Path, title: str = "") -> list[Path]:
+    """The four figures of --plot and the npz of the data behind them."""
+    from snake_mjx import plots
+
+    link_pos = np.asarray(tr.link_pos)
+    t = (np.arange(link_pos.shape[0]) + 1) * dt
+    files = []
+    path = stem.with_name(stem.name + "_trace.npz")
+    np.savez_compressed(path, time=t, link_pos=link_pos, joint_target=tr.joint_target,
+                        joint_pos=tr.joint_pos, cpg_output=tr.cpg_output, tactile=tr.tactile,
+                        torque=tr.torque, power=tr.power)
+    files.append(path)
+    p = stem.with_name(stem.name + "_top_view.png")
+    plots.top_view(link_pos, dt, p, title)
+    files.append(p)
+    files += plots.signals(t, np.asarray(tr.joint_target), np.asarray(tr.joint_pos),
+                           np.asarray(tr.cpg_output), np.asarray(tr.tactile), np.asarray(tr.torque),
+                           stem, title)
+    return files
+
+
+def main(argv=None) -> int:
+    from snake_mjx.search import _Parser
+
+    p = _Parser(prog="python -m snake_mjx.render", description=__doc__,
+                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--params", required=True, help="JSON file with the 10 keys of Table 1")
+    p.add_argument("--floor", choices=("soft", "hard"), required=True)
+    p.add_argument("--duration", type=float, default=10.0, help="seconds (default 10)")
+    p.add_argument("--no-feedback", action="store_true")
+    p.add_argument("--seed", type=int, default=0, help="seed of the initial CPG perturbation")
+    p.add_argument("--out", default="gait.mp4")
+    p.add_argument("--gif", action="store_true", help="also write a GIF (10 frames/s)")
+    p.add_argument("--plot", action="store_true", help="also write the plots (see above)")
+    p.add_argument("--no-video", action="store_true", help="only the plots")
+    p.add_argument("--fps", type=int, default=30)
+    p.add_argument("--size", default="640x480", help="WIDTHxHEIGHT")
+    a = p.parse_args(argv)
+    import dataclasses
+
+    from snake_mjx.config import ObjectiveConfig, SearchConfig
+    from snake_mjx.params import ParamsError, load_params
+
+    try:
+        params = load_params(a.params)
+        width, height = (int(x) for x in a.size.lower().split("x"))
+        if not a.duration > 0 or a.fps < 1 or width < 16 or height < 16:
+            raise ValueError
+    except ParamsError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    except ValueError:
+        print("error: --duration must be positive, --fps >= 1 and --size like 640x480", file=sys.stderr)
+        return 2
+    out = Path(a.out)
+    if not a.no_video:
+        try:
+            choose_gl()  # fail early, before the rollout
+        except RenderError as e:
+            print(f"error: {e}", file=sys.stderr)
+            return 3
+    base = SearchConfig()
+    cfg = dataclasses.replace(base, floor=dataclasses.replace(base.floor, kind=a.floor),
+                              objective=ObjectiveConfig(duration=a.duration))
+    frames, tr, score, ro, com0 = rollout_frames(cfg, params, seed=a.seed, feedback=not a.no_feedback,
+                                                 fps=a.fps)
+    title = (f"{Path(a.params).stem} on the {a.floor} floor, feedback {'off' if a.no_feedback else 'on'}: "
+             f"f = {float(score.f):.1f}, V = {float(score.V):.3f} m/s, P = {float(score.P):.1f} W")
+    print(title)
+    written = []
+    if not a.no_video:
+        written += render_video(ro, frames, com0, out, width=width, height=height, fps=a.fps,
+                                gif=a.gif)
+    if a.plot:
+        written += write_plots(tr, ro.dt, out.with_suffix(""), title)
+    for f in written:
+        print(f"wrote {f}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
