@@ -1,0 +1,219 @@
+"""Every figure and table of docs/results.md from the committed result files (`make figures`).
+
+Reads experiments/results/ (search histories and bests, validation.csv, top_view_traces.npz,
+sweep results when present) and writes docs/figures/*.png and the tables between the
+`<!-- BEGIN generated:NAME -->` / `<!-- END generated:NAME -->` markers of docs/results.md.
+Needs no GPU and no simulation.
+
+    python experiments/figures.py [--results DIR] [--figures DIR] [--doc FILE]
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import re
+import sys
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+PARAM_NAMES = ("W_t-p", "W_t-y", "W_p-y", "W_p-p", "W_y-p", "W_y-y", "F_p-f", "F_p-b", "F_y-f", "F_y-b")
+
+
+def _plt():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def read_csv(path: Path) -> list[dict]:
+    with open(path) as f:
+        return list(csv.DictReader(f))
+
+
+def histories(folder: Path) -> dict[str, np.ndarray]:
+    out = {}
+    for h in sorted(folder.glob("run_*/history.csv")) or [folder / "history.csv"]:
+        if h.exists():
+            out[h.parent.name if h.parent != folder else "run"] = np.loadtxt(h, delimiter=",", skiprows=1, ndmin=2)
+    return out
+
+
+def fig11(results: Path, figures: Path) -> Path:
+    """Best f over generations per floor: mean over seeds, band = min..max over seeds."""
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(6, 4), dpi=120)
+    for i, floor in enumerate(("soft", "hard")):
+        hs = histories(results / f"search_{floor}")
+        if not hs:
+            continue
+        n = min(len(h) for h in hs.values())
+        best = np.stack([np.minimum.accumulate(h[:n, 1]) for h in hs.values()])  # best so far
+        gen = np.arange(1, n + 1)
+        ax.plot(gen, best.mean(0), color=f"C{i}", label=f"{floor} floor: best so far, mean of {len(hs)} seeds")
+        ax.fill_between(gen, best.min(0), best.max(0), color=f"C{i}", alpha=0.2)
+        mean_f = np.stack([h[:n, 2] for h in hs.values()])
+        ax.plot(gen, mean_f.mean(0), color=f"C{i}", ls=":", lw=1, label=f"{floor} floor: population mean f")
+    ax.set_yscale("log")
+    ax.set_xlabel("generation")
+    ax.set_ylabel("f = A/V + B P")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=7)
+    ax.set_title("Figure 11: objective over generations")
+    fig.tight_layout()
+    path = figures / "fig11_convergence.png"
+    fig.savefig(path)
+    plt.close(fig)
+    return path
+
+
+def validation_table(rows: list[dict]) -> dict:
+    """(params, floor) -> {f, V, P: (mean, std), n}."""
+    out = {}
+    for r in rows:
+        out.setdefault((r["params"], r["floor"]), []).append(r)
+    stats = {}
+    for key, rs in out.items():
+        ok = [r for r in rs if r["diverged"] != "True"]
+        stats[key] = {k: (np.mean([float(r[k]) for r in ok]), np.std([float(r[k]) for r in ok]))
+                      if ok else (np.nan, np.nan) for k in ("f", "V", "P")}
+        stats[key]["n"] = len(ok)
+    return stats
+
+
+def fig14(stats: dict, names: list[str], path: Path, title: str) -> Path:
+    plt = _plt()
+    fig, axes = plt.subplots(1, 3, figsize=(11, 3.4), dpi=120)
+    x = np.arange(len(names))
+    for ax, k, label in zip(axes, ("f", "V", "P"), ("f", "V (m/s)", "P (W)")):
+        for j, floor in enumerate(("soft", "hard")):
+            m = [stats.get((n, floor), {k: (np.nan, np.nan)})[k][0] for n in names]
+            s = [stats.get((n, floor), {k: (np.nan, np.nan)})[k][1] for n in names]
+            ax.bar(x + (j - 0.5) * 0.38, m, 0.38, yerr=s, capsize=3, label=f"on the {floor} floor")
+        ax.set_xticks(x, names, fontsize=8)
+        ax.set_ylabel(label)
+        ax.grid(True, axis="y", alpha=0.3)
+    axes[0].legend(fontsize=7)
+    fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+    return path
+
+
+def fig12_13(results: Path, figures: Path) -> Path | None:
+    f = results / "top_view_traces.npz"
+    if not f.exists():
+        return None
+    data = np.load(f)
+    dt = float(data["dt"])
+    panels = [("soft/before search", "soft floor, before the search"), ("soft/alpha", "soft floor, after (alpha)"),
+              ("hard/before search", "hard floor, before the search"), ("hard/beta", "hard floor, after (beta)")]
+    plt = _plt()
+    fig, axes = plt.subplots(2, 2, figsize=(10, 8.5), dpi=110)
+    cmap = plt.get_cmap("viridis")
+    for ax, (key, title) in zip(axes.ravel(), panels):
+        if key not in data:
+            ax.axis("off")
+            continue
+        lp = data[key]
+        idx = np.arange(0, len(lp), max(1, int(round(2.0 / dt))))  # the body every 2 s
+        for j, t in enumerate(idx):
+            ax.plot(lp[t, :, 0], lp[t, :, 1], "-o", ms=2, lw=1.2, color=cmap(j / max(1, len(idx) - 1)))
+        com = lp.mean(1)
+        ax.plot(com[:, 0], com[:, 1], "k-", lw=0.7)
+        d = np.linalg.norm(com[-1, :2] - com[0, :2])
+        ax.set_title(f"{title}: {d:.2f} m in {len(lp) * dt:.0f} s", fontsize=9)
+        ax.set_aspect("equal", adjustable="datalim")
+        ax.grid(True, alpha=0.3)
+        ax.set_xlabel("x (m)")
+        ax.set_ylabel("y (m)")
+    fig.suptitle("Figures 12-13: links seen from above every 2 s (colour: time)", fontsize=10)
+    fig.tight_layout()
+    path = figures / "fig12_13_top_views.png"
+    fig.savefig(path)
+    plt.close(fig)
+    return path
+
+
+def table1(results: Path) -> str:
+    paper = {f: json.loads((ROOT / "experiments" / "params" / f"table1_{f}.json").read_text())
+             for f in ("soft", "hard")}
+    ours = {}
+    for floor in ("soft", "hard"):
+        recs = [json.loads(p.read_text()) for p in sorted((results / f"search_{floor}").glob("run_*/best.json"))]
+        if recs:
+            ours[floor] = min(recs, key=lambda r: r["f"])
+    head = "| parameter | paper, soft (alpha) | ours, soft | paper, hard (beta) | ours, hard |\n| --- | ---: | ---: | ---: | ---: |\n"
+    lines = []
+    for k in PARAM_NAMES:
+        cell = lambda floor: f"{ours[floor][k]:.4f}" if floor in ours else "-"  # noqa: E731
+        lines.append(f"| {k} | {paper['soft'][k]:.4f} | {cell('soft')} | {paper['hard'][k]:.4f} | {cell('hard')} |")
+    for k in ("f", "V", "P", "generation"):
+        cell = lambda floor: (f"{ours[floor][k]:.4g}" if floor in ours else "-")  # noqa: E731
+        lines.append(f"| {k} (our best, search horizon) | | {cell('soft')} | | {cell('hard')} |")
+    return head + "\n".join(lines)
+
+
+def validation_md(stats: dict, names: list[str]) -> str:
+    head = ("| parameters | f on soft | V on soft (m/s) | P on soft (W) | f on hard | V on hard (m/s) | P on hard (W) |\n"
+            "| --- | ---: | ---: | ---: | ---: | ---: | ---: |\n")
+    lines = []
+    for n in names:
+        cells = []
+        for floor in ("soft", "hard"):
+            s = stats.get((n, floor))
+            for k, fmt in (("f", "{:.1f} ± {:.1f}"), ("V", "{:.4f} ± {:.4f}"), ("P", "{:.2f} ± {:.2f}")):
+                cells.append(fmt.format(*s[k]) if s else "-")
+        lines.append(f"| {n} | " + " | ".join(cells) + " |")
+    return head + "\n".join(lines)
+
+
+def fill(doc: Path, blocks: dict[str, str]) -> None:
+    """Replace each generated block of `doc` (markers must exist; a missing one is an error)."""
+    text = doc.read_text()
+    for name, body in blocks.items():
+        pattern = re.compile(rf"(<!-- BEGIN generated:{re.escape(name)} -->\n).*?(<!-- END generated:{re.escape(name)} -->)", re.S)
+        if not pattern.search(text):
+            raise SystemExit(f"error: {doc} has no generated:{name} block")
+        text = pattern.sub(lambda m: m.group(1) + body.rstrip() + "\n" + m.group(2), text)
+    doc.write_text(text)
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__)
+    p.add_argument("--results", type=Path, default=ROOT / "experiments" / "results")
+    p.add_argument("--figures", type=Path, default=ROOT / "docs" / "figures")
+    p.add_argument("--doc", type=Path, default=ROOT / "docs" / "results.md")
+    a = p.parse_args(argv)
+    a.figures.mkdir(parents=True, exist_ok=True)
+    written = [fig11(a.results, a.figures)]
+    blocks = {"table1": table1(a.results)}
+    val = a.results / "validation.csv"
+    if val.exists():
+        stats = validation_table(read_csv(val))
+        ours = ["alpha", "beta", "alpha'", "beta'"]
+        paper = ["paper alpha", "paper beta", "paper alpha'", "paper beta'"]
+        written.append(fig14(stats, ours, a.figures / "fig14_validation_ours.png",
+                             "Figure 14 with our parameters (5 runs each, T = 30 s)"))
+        written.append(fig14(stats, paper, a.figures / "fig14_validation_paper.png",
+                             "Figure 14 with the paper's Table 1 parameters in our simulator"))
+        blocks["validation"] = validation_md(stats, ours + paper + ["before search"])
+    t = fig12_13(a.results, a.figures)
+    if t:
+        written.append(t)
+    fill(a.doc, blocks)
+    for w in written:
+        print(f"wrote {w}")
+    print(f"updated {a.doc}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,96 @@
+"""What each soft-floor speed lever costs in fidelity (issue 3; docs/benchmarks.md).
+
+For each configuration: 2 s of the scripted sidewinding pattern on the near-robot floor in MJX
+against plain MuJoCo (C) on the full static field (the check of tests/test_floor.py), reporting
+the COM deviation as a fraction of the path, the worst per-link correlation of 40 ms-smoothed
+tactile signals, the worst error of a link's mean s_i, and the pool's diagnostics. CPU is fine.
+
+    python experiments/lever_fidelity.py --out experiments/results/lever_fidelity.json
+"""
+
+from __future__ import annotations
+
+import snake_mjx  # noqa: F401
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from snake_mjx.config import FloorConfig, ModelConfig, SimConfig
+from snake_mjx.reference import build_reference_model, servo_step_c, tactile_c
+from snake_mjx.scripted import sidewinding_targets
+from snake_mjx.sim import ChunkRunner, Simulator
+
+LEVERS = {
+    "default (Newton 4, 36 slots, no cap)": {},
+    "contact cap 160": {"sim": {"max_contact_points": 160}},
+    "cap 160 + 24 slots": {"sim": {"max_contact_points": 160}, "floor": {"slots_per_link": 24}},
+    "CG 8 + cap 160 + 24 slots": {"sim": {"max_contact_points": 160, "solver": "CG", "iterations": 8},
+                                  "floor": {"slots_per_link": 24}},
+}
+STEPS = 1000  # 2 s at dt = 2 ms
+
+
+def reference(cfg: ModelConfig, targets):
+    m, lay = build_reference_model(cfg, x_range=(-1.0, 1.0), y_range=(-0.9, 0.5))
+    d = mujoco.MjData(m)
+    mass = m.body_mass[lay.link_body]
+    com, tac = [], []
+    for t in targets:
+        servo_step_c(cfg, lay, m, d, t)
+        com.append(d.xipos[lay.link_body].T @ mass / mass.sum())
+        tac.append(tactile_c(m, d, lay))
+    return np.array(com), np.array(tac)
+
+
+def compare(cfg: ModelConfig, targets, com_ref, tac_ref) -> dict:
+    sim = Simulator(cfg)
+    mx = sim.model_for(sim.default_params)
+    runner = ChunkRunner(sim, 200)
+    t0 = time.perf_counter()
+    state, tr = runner.run(mx, sim.init(mx), targets)
+    seconds = time.perf_counter() - t0
+    path = np.linalg.norm(np.diff(com_ref[:, :2], axis=0), axis=1).sum()
+    deviation = np.linalg.norm(tr.com[:, :2] - com_ref[:, :2], axis=1).max()
+    window = np.ones(20) / 20
+    smooth = lambda x: np.convolve(x, window, mode="valid")  # noqa: E731
+    corr = [np.corrcoef(smooth(tr.tactile[:, i]), smooth(tac_ref[:, i]))[0, 1] for i in range(15)]
+    mean_err = np.abs(tr.tactile.mean(0) / tac_ref.mean(0) - 1)
+    return {"com_deviation_over_path": float(deviation / path), "path_m": float(path),
+            "min_tactile_corr": float(np.min(corr)), "max_mean_tactile_error": float(mean_err.max()),
+            "pool_overflow": int(state.pool.overflow), "entered_in_contact": int(state.pool.entered_in_contact),
+            "cpu_seconds_incl_compile": seconds, "nv": int(sim.mj_model.nv)}
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__)
+    p.add_argument("--out", default="experiments/results/lever_fidelity.json")
+    p.add_argument("--only", help="comma-separated lever names (default: all)")
+    a = p.parse_args(argv)
+    base = ModelConfig()
+    targets = sidewinding_targets(STEPS, base.sim.timestep)
+    com_ref, tac_ref = reference(base, targets)
+    results = {}
+    names = a.only.split(",") if a.only else list(LEVERS)
+    for name in names:
+        lv = LEVERS[name]
+        cfg = ModelConfig(floor=FloorConfig(**lv.get("floor", {})), sim=SimConfig(**lv.get("sim", {})))
+        results[name] = compare(cfg, targets, com_ref, tac_ref)
+        print(name, json.dumps(results[name]), flush=True)
+    Path(a.out).parent.mkdir(parents=True, exist_ok=True)
+    Path(a.out).write_text(json.dumps(results, indent=2) + "\n")
+    print("\n| lever | COM deviation / path | min tactile corr | max mean-s_i error | overflow |")
+    print("| --- | ---: | ---: | ---: | ---: |")
+    for name, r in results.items():
+        print(f"| {name} | {r['com_deviation_over_path']:.3f} | {r['min_tactile_corr']:.3f} | "
+              f"{r['max_mean_tactile_error']:.3f} | {r['pool_overflow']} |")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,140 @@
+"""Figure 14's validation matrix, for our searched parameters and for the paper's Table 1 (issue 5).
+
+Conditions: alpha (best found on the soft floor), beta (best on the hard floor), alpha' and beta'
+(the same with the feedback cut), and the paper's own Table 1 sets under the same four names;
+each run `--runs` times (seeded perturbations of the initial CPG state) on the soft and on the
+hard floor, T = 30 s (the paper's). One batched device call per floor. Also keeps, for Figures
+12-13, the link positions every 50 ms of one run of the parameters before the search (the first
+individual of seed 0's initial population) and after it (alpha, beta), on their floors.
+
+    python experiments/validate.py --soft experiments/results/search_soft --hard experiments/results/search_hard
+"""
+
+from __future__ import annotations
+
+import snake_mjx  # noqa: F401
+
+import argparse
+import csv
+import dataclasses
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from snake_mjx.configfile import load
+from snake_mjx.params import load_params
+
+RESULTS = Path(__file__).resolve().parent / "results"
+PAPER = Path(__file__).resolve().parent / "params"
+
+
+def best_of(folder: Path) -> tuple[np.ndarray, dict]:
+    """Parameters with the smallest f over a search's runs (run_*/best.json or best.json)."""
+    files = sorted(folder.glob("run_*/best.json")) or [folder / "best.json"]
+    recs = [json.loads(f.read_text()) for f in files]
+    rec = min(recs, key=lambda r: r["f"])
+    from snake_mjx.params import params_from_dict
+
+    return params_from_dict({k: v for k, v in rec.items() if k in _names()}), rec
+
+
+def _names():
+    from snake_mjx.cpg import PARAM_NAMES
+
+    return PARAM_NAMES
+
+
+def initial_individual(cfg, seed: int = 0) -> np.ndarray:
+    """The first individual of a search's initial population (what 'before the search' runs)."""
+    from snake_mjx import engine, ga
+
+    state = engine.init([seed], cfg.ga)
+    return np.asarray(ga.ask(jax_tree_first(state.ga), cfg.ga))[0]
+
+
+def jax_tree_first(tree):
+    import jax
+
+    return jax.tree.map(lambda x: x[0], tree)
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__)
+    p.add_argument("--soft", type=Path, default=RESULTS / "search_soft")
+    p.add_argument("--hard", type=Path, default=RESULTS / "search_hard")
+    p.add_argument("--runs", type=int, default=5)
+    p.add_argument("--duration", type=float, default=30.0)
+    p.add_argument("--out", type=Path, default=RESULTS)
+    a = p.parse_args(argv)
+    import jax
+    import jax.numpy as jnp
+
+    from snake_mjx.rollout import Rollout
+    from snake_mjx.sim import Simulator
+
+    soft_cfg = load(a.soft / "config.toml")  # the searches' own settings (levers included)
+    hard_cfg = load(a.hard / "config.toml")
+    alpha, alpha_rec = best_of(a.soft)
+    beta, beta_rec = best_of(a.hard)
+    sets = {"alpha": alpha, "beta": beta, "paper alpha": load_params(PAPER / "table1_soft.json"),
+            "paper beta": load_params(PAPER / "table1_hard.json"),
+            "before search": initial_individual(soft_cfg)}
+    conditions = [(name, fb) for name in sets for fb in (True, False) if fb or name != "before search"]
+    label = lambda name, fb: name if fb else name.replace("alpha", "alpha'").replace("beta", "beta'")  # noqa: E731
+    rows, traces = [], {}
+    a.out.mkdir(parents=True, exist_ok=True)
+    for floor, cfg in (("soft", soft_cfg), ("hard", hard_cfg)):
+        cfg = dataclasses.replace(cfg, objective=dataclasses.replace(cfg.objective, duration=a.duration))
+        ro = Rollout(Simulator(cfg.model), cfg.cpg, cfg.objective)
+        params = jnp.asarray(np.stack([sets[n] for n, fb in conditions for _ in range(a.runs)]))
+        feedback = jnp.asarray([fb for n, fb in conditions for _ in range(a.runs)])
+        keys = jnp.tile(jax.random.split(jax.random.PRNGKey(2023), a.runs), (len(conditions), 1))
+        every = int(round(0.05 / ro.dt))  # link positions every 50 ms for Figures 12-13
+
+        def one(p_, k, fb):
+            mx, net, carry, com0 = ro.start(p_, k)
+
+            def step(c, _):
+                return ro.control_step(mx, net, fb, c)
+
+            def frame(c, _):
+                c, tr = jax.lax.scan(step, c, None, length=every)
+                return c, tr.link_pos[-1]
+
+            carry, link_pos = jax.lax.scan(frame, carry, None, length=ro.n_steps // every)
+            carry, _ = jax.lax.scan(step, carry, None, length=ro.n_steps % every)
+            return ro.finish(mx, com0, carry), link_pos
+
+        t0 = time.perf_counter()
+        score, link_pos = jax.device_get(jax.jit(jax.vmap(one))(params, keys, feedback))
+        seconds = time.perf_counter() - t0
+        print(f"{floor}: {len(params)} rollouts of {a.duration:g} s in {seconds:.1f} s on {jax.devices()[0]}",
+              flush=True)
+        i = 0
+        for name, fb in conditions:
+            for r in range(a.runs):
+                rows.append({"params": label(name, fb), "feedback": fb, "floor": floor, "run": r,
+                             **{k: float(getattr(score, k)[i]) for k in ("f", "V", "P", "displacement")},
+                             "diverged": bool(score.diverged[i])})
+                if r == 0:  # Figures 12-13: the first run of each condition
+                    traces[f"{floor}/{label(name, fb)}"] = np.asarray(link_pos[i], np.float32)
+                i += 1
+    with open(a.out / "validation.csv", "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=list(rows[0]), lineterminator="\n")
+        w.writeheader()
+        w.writerows(rows)
+    np.savez_compressed(a.out / "top_view_traces.npz", dt=np.float32(0.05), **traces)
+    (a.out / "validation_params.json").write_text(json.dumps(
+        {k: dict(zip(_names(), map(float, v))) for k, v in sets.items()}, indent=2) + "\n")
+    (a.out / "validation_sources.json").write_text(json.dumps(
+        {"alpha": alpha_rec, "beta": beta_rec, "duration": a.duration, "runs": a.runs,
+         "device": str(jax.devices()[0])}, indent=2) + "\n")
+    print(f"wrote {a.out / 'validation.csv'} and {a.out / 'top_view_traces.npz'}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

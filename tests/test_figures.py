@@ -1,0 +1,71 @@
+"""`make figures` (issue 5): every figure and table of docs/results.md from result files alone."""
+
+from __future__ import annotations
+
+import csv
+import importlib.util
+import json
+import shutil
+from pathlib import Path
+
+import numpy as np
+
+from snake_mjx.cpg import PARAM_NAMES
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def load_figures():
+    spec = importlib.util.spec_from_file_location("figures", ROOT / "experiments" / "figures.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def make_fixture(results: Path, rng) -> dict:
+    """Small results in the layout the experiments write: 2 seeds per floor, a validation matrix."""
+    bests = {}
+    for floor in ("soft", "hard"):
+        for seed in (0, 1):
+            d = results / f"search_{floor}" / f"run_{seed}"
+            d.mkdir(parents=True)
+            f = np.sort(rng.uniform(100, 1000, 5))[::-1]
+            rows = ["generation,best_f,mean_f,worst_f,best_V,best_P,diverged"]
+            rows += [f"{g},{f[g]},{f[g] * 2},{f[g] * 3},0.01,5.0,0" for g in range(5)]
+            (d / "history.csv").write_text("\n".join(rows) + "\n")
+            rec = {k: float(rng.uniform(0, 0.2)) for k in PARAM_NAMES} | {"f": float(f[-1]), "V": 0.01,
+                                                                          "P": 5.0, "generation": 4}
+            (d / "best.json").write_text(json.dumps(rec))
+            bests[(floor, seed)] = rec
+    names = ["alpha", "beta", "alpha'", "beta'", "paper alpha", "paper beta", "paper alpha'",
+             "paper beta'", "before search"]
+    with open(results / "validation.csv", "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["params", "feedback", "floor", "run", "f", "V", "P", "displacement", "diverged"])
+        for n in names:
+            for floor in ("soft", "hard"):
+                for r in range(3):
+                    w.writerow([n, "'" not in n, floor, r, rng.uniform(100, 900), 0.02, 3.0, 0.6, False])
+    lp = np.cumsum(rng.normal(0, 0.01, (40, 15, 3)), 0)
+    np.savez(results / "top_view_traces.npz", dt=np.float32(0.05),
+             **{"soft/before search": lp, "soft/alpha": lp, "hard/before search": lp, "hard/beta": lp})
+    return bests
+
+
+def test_figures_regenerate_from_results_alone(tmp_path):
+    rng = np.random.default_rng(0)
+    results, figures = tmp_path / "results", tmp_path / "figures"
+    bests = make_fixture(results, rng)
+    doc = tmp_path / "results.md"
+    shutil.copy(ROOT / "docs" / "results.md", doc)
+    assert load_figures().main(["--results", str(results), "--figures", str(figures), "--doc", str(doc)]) == 0
+    for name in ("fig11_convergence.png", "fig14_validation_ours.png", "fig14_validation_paper.png",
+                 "fig12_13_top_views.png"):
+        assert (figures / name).stat().st_size > 5000, name
+    text = doc.read_text()
+    soft_best = min((bests[("soft", s)] for s in (0, 1)), key=lambda r: r["f"])
+    assert f"{soft_best['W_t-p']:.4f}" in text  # Table 1 holds the best soft seed's value
+    assert "| alpha' |" in text and "| paper beta |" in text
+    # running it again gives the same page (blocks are replaced, not appended)
+    assert load_figures().main(["--results", str(results), "--figures", str(figures), "--doc", str(doc)]) == 0
+    assert doc.read_text() == text
