@@ -141,13 +141,25 @@ def render_video(ro, frames: Frames, com0: np.ndarray, path: Path, *, width=640,
     block_body = np.asarray(lay.block_body).ravel() if ro.sim.pool is not None else None
     rgb = np.zeros((height, width, 3), np.uint8)
     images = []
+    floor = ro.sim.cfg.floor
+    # the mattress: a slab whose top sits 3/4 of a sphere below the resting surface, so that the
+    # spheres stick out at rest and sink into it where the robot presses
+    slab_top = floor.surface_height - 0.75 * floor.sphere_diameter
     for i in range(len(frames.time)):
         d.qpos[:] = frames.qpos[i]
         if block_body is not None:
-            m.body_pos[block_body] = frames.block_pos[i].reshape(-1, 3)
+            pos = frames.block_pos[i].reshape(-1, 3).copy()
+            pos[pos[:, 2] < 0, 2] = -100.0  # idle slots (parked below the floor): out of sight
+            m.body_pos[block_body] = pos
         mujoco.mj_kinematics(m, d)
         cam.lookat[:] = frames.com[i]
         mujoco.mjv_updateScene(m, d, opt, None, cam, mujoco.mjtCatBit.mjCAT_ALL, scene)
+        if block_body is not None and scene.ngeom < scene.maxgeom:
+            mujoco.mjv_initGeom(scene.geoms[scene.ngeom], mujoco.mjtGeom.mjGEOM_BOX,
+                                np.array([4.0, 4.0, 0.01]),
+                                np.array([frames.com[i][0], frames.com[i][1], slab_top - 0.01]),
+                                np.eye(3).ravel(), np.array([0.62, 0.58, 0.52, 1.0], np.float32))
+            scene.ngeom += 1
         mujoco.mjr_render(viewport, scene, con)
         mujoco.mjr_readPixels(rgb, None, viewport, con)
         img = Image.fromarray(np.flipud(rgb))
@@ -210,6 +222,12 @@ def main(argv=None) -> int:
     p.add_argument("--fps", type=int, default=30)
     p.add_argument("--size", default="640x480", help="WIDTHxHEIGHT")
     a = p.parse_args(argv)
+    if not a.no_video:
+        try:
+            choose_gl()  # first: the probe starts a subprocess, best done before JAX's threads
+        except RenderError as e:
+            print(f"error: {e}", file=sys.stderr)
+            return 3
     import dataclasses
 
     from snake_mjx.config import ObjectiveConfig, SearchConfig
@@ -227,12 +245,6 @@ def main(argv=None) -> int:
         print("error: --duration must be positive, --fps >= 1 and --size like 640x480", file=sys.stderr)
         return 2
     out = Path(a.out)
-    if not a.no_video:
-        try:
-            choose_gl()  # fail early, before the rollout
-        except RenderError as e:
-            print(f"error: {e}", file=sys.stderr)
-            return 3
     base = SearchConfig()
     cfg = dataclasses.replace(base, floor=dataclasses.replace(base.floor, kind=a.floor),
                               objective=ObjectiveConfig(duration=a.duration))
