@@ -138,7 +138,7 @@ def test_step_size_convergence(soft, soft_fine):
     results = {}
     for name, bundle in (("coarse", soft), ("fine", soft_fine)):
         dt = bundle.cfg.sim.timestep
-        n_settle = int(round(0.8 / dt))
+        n_settle = int(round(0.4 / dt))  # the blocks' time constant is 12 ms: at rest long before
         _, tr = bundle.run(np.zeros((n_settle, 14), np.float32))
         sink = START_Z - tr.com[-1, 2]
         n_move = int(round(1.2 / dt))

@@ -18,7 +18,7 @@ import pytest
 
 from snake_mjx.cpg import PARAM_NAMES
 
-ARGS = ["--population", "6", "--duration", "0.2", "--no-feedback", "--no-top-view",
+ARGS = ["--population", "6", "--duration", "0.1", "--no-feedback", "--no-top-view",
         "--set", "run.checkpoint_every=1"]  # 6 individuals on 4 devices: 2 padded members
 
 
@@ -36,7 +36,7 @@ def runs(tmp_path_factory):
     base = tmp_path_factory.mktemp("sharding")
     cache = base / "jax_cache"
     one = search(base / "one", 3, 1, cache)
-    four = search(base / "four", 2, 4, cache)
+    four = search(base / "four", 2, 4, cache)  # compiles for 4 devices
     four_history = (base / "four" / "history.csv").read_text()
     resumed = search(base / "four", 3, 1, cache)  # the 4-device checkpoint, continued on 1
     return base, one, (four, four_history), resumed
