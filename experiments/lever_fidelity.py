@@ -18,11 +18,10 @@ import sys
 import time
 from pathlib import Path
 
-import mujoco
 import numpy as np
 
 from snake_mjx.config import FloorConfig, ModelConfig, SimConfig
-from snake_mjx.reference import build_reference_model, servo_step_c, tactile_c
+from snake_mjx.reference import run_targets_c
 from snake_mjx.scripted import sidewinding_targets
 from snake_mjx.sim import ChunkRunner, Simulator
 
@@ -37,15 +36,8 @@ STEPS = 1000  # 2 s at dt = 2 ms
 
 
 def reference(cfg: ModelConfig, targets):
-    m, lay = build_reference_model(cfg, x_range=(-1.0, 1.0), y_range=(-0.9, 0.5))
-    d = mujoco.MjData(m)
-    mass = m.body_mass[lay.link_body]
-    com, tac = [], []
-    for t in targets:
-        servo_step_c(cfg, lay, m, d, t)
-        com.append(d.xipos[lay.link_body].T @ mass / mass.sum())
-        tac.append(tactile_c(m, d, lay))
-    return np.array(com), np.array(tac)
+    com, tac, *_ = run_targets_c(cfg, targets, x_range=(-1.0, 1.0), y_range=(-0.9, 0.5))
+    return com, tac
 
 
 def compare(cfg: ModelConfig, targets, com_ref, tac_ref) -> dict:

@@ -288,7 +288,7 @@ class SearchConfig:
     """Everything `python -m snake_mjx.search` uses; written to `config.toml` in its output.
 
     The defaults are a real but small search that finishes on a CPU laptop in minutes: the hard
-    floor, 32 individuals, 12 generations, T = 4 s (about 6 minutes on
+    floor, 32 individuals, 12 generations, T = 4 s (about 10 minutes on
     a 2-core CPU, seconds on a GPU). The paper's setup (soft floor, T = 30 s) is
     `experiments/configs/paper_soft.toml`; every value can be set from a TOML file or the CLI.
     """

@@ -90,6 +90,20 @@ def servo_step_c(cfg: ModelConfig, layout: Layout, m: mujoco.MjModel, d: mujoco.
     mujoco.mj_step(m, d)
 
 
+def run_targets_c(cfg: ModelConfig, targets, **extent):
+    """Joint targets (T, n_joints) stepped in plain MuJoCo on the full static field; returns
+    (com (T, 3), tactile (T, n_links), model, data, layout) after every step."""
+    m, lay = build_reference_model(cfg, **extent)
+    d = mujoco.MjData(m)
+    mass = m.body_mass[lay.link_body]
+    com, tac = [], []
+    for target in targets:
+        servo_step_c(cfg, lay, m, d, target)
+        com.append(d.xipos[lay.link_body].T @ mass / mass.sum())
+        tac.append(tactile_c(m, d, lay))
+    return np.array(com), np.array(tac), m, d, lay
+
+
 def cpg_rollout_c(cfg: ModelConfig, m: mujoco.MjModel, layout: Layout, params, key, cpg_cfg,
                   n_settle: int, n_steps: int, feedback: bool = True):
     """The rollout of `rollout.Rollout.single` in plain MuJoCo: same settle, sensors, CPG

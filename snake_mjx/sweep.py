@@ -130,18 +130,26 @@ class SweepEvaluator:
         return jax.device_get(self.jitted(jnp.asarray(params, jnp.float32), keys, floors))
 
 
+def groups(cfg: SearchConfig, floors: list[Floor]):
+    """(config, floors) of each floor kind present: one compiled program each."""
+    for kind in ("soft", "hard"):
+        group = [f for f in floors if f.kind == kind]
+        if group:
+            yield group_cfg(cfg, kind), group
+
+
+def row_of(fl: Floor) -> dict:
+    return {"kind": fl.kind, "E": fl.E if fl.E is not None else "", "friction": fl.friction}
+
+
 def evaluate_rows(cfg: SearchConfig, floors: list[Floor], params, runs: int, seed: int) -> list[dict]:
     """One row per floor (mean and std over runs that did not diverge)."""
     rows = []
-    for kind in ("soft", "hard"):
-        group = [f for f in floors if f.kind == kind]
-        if not group:
-            continue
-        gcfg = group_cfg(cfg, kind)
+    for gcfg, group in groups(cfg, floors):
         score = SweepEvaluator(gcfg)(params, floor_params_of(gcfg, group), runs, seed)
         for i, fl in enumerate(group):
             ok = ~np.asarray(score.diverged[i])
-            row = {"kind": fl.kind, "E": fl.E if fl.E is not None else "", "friction": fl.friction}
+            row = row_of(fl)
             for k in ("f", "V", "P"):
                 x = np.asarray(getattr(score, k)[i])[ok]
                 row[f"{k}_mean"] = float(x.mean()) if x.size else float("nan")
@@ -159,11 +167,8 @@ def search_rows(cfg: SearchConfig, floors: list[Floor], out: Path, log=print) ->
     from snake_mjx.engine import rollout_objective
 
     rows = []
-    for kind in ("soft", "hard"):
-        group = [f for f in floors if f.kind == kind]
-        if not group:
-            continue
-        gcfg = group_cfg(cfg, kind)
+    for gcfg, group in groups(cfg, floors):
+        kind = group[0].kind
         per_run = jax.tree.map(lambda x: x[:, None], floor_params_of(gcfg, group))  # (R, 1)
         names = [f.name for f in group]
         search = Search(gcfg, out / kind, objective=rollout_objective(gcfg, floors=per_run),
@@ -173,8 +178,7 @@ def search_rows(cfg: SearchConfig, floors: list[Floor], out: Path, log=print) ->
             return code, rows
         for fl, d in zip(group, search_dirs(out / kind, names)):
             best = json.loads((d / "best.json").read_text())
-            rows.append({"kind": fl.kind, "E": fl.E if fl.E is not None else "", "friction": fl.friction,
-                         "f_mean": best["f"], "V_mean": best["V"], "P_mean": best["P"], **{
+            rows.append({**row_of(fl), "f_mean": best["f"], "V_mean": best["V"], "P_mean": best["P"], **{
                              k: v for k, v in best.items() if k not in ("f", "V", "P", "seed", "floor")}})
     return 0, rows
 

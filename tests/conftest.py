@@ -2,12 +2,11 @@
 
 import snake_mjx  # noqa: F401  (sets XLA_FLAGS before jax is imported)
 
-import mujoco
 import numpy as np
 import pytest
 
 from snake_mjx.config import FloorConfig, ModelConfig, SimConfig
-from snake_mjx.reference import build_reference_model, servo_step_c, tactile_c
+from snake_mjx.reference import run_targets_c
 from snake_mjx.scripted import sidewinding_targets
 from snake_mjx.sim import ChunkRunner, Simulator
 
@@ -45,17 +44,7 @@ def soft_fine():
     return Bundle(ModelConfig(sim=SimConfig(timestep=0.001)), chunk=2 * CHUNK)
 
 
-def reference_run(cfg: ModelConfig, targets: np.ndarray, **extent):
-    """Plain MuJoCo (C) on the full static field; returns per-step com, tactile and the model."""
-    m, lay = build_reference_model(cfg, **extent)
-    d = mujoco.MjData(m)
-    mass = m.body_mass[lay.link_body]
-    com, tac = [], []
-    for target in targets:
-        servo_step_c(cfg, lay, m, d, target)
-        com.append(d.xipos[lay.link_body].T @ mass / mass.sum())
-        tac.append(tactile_c(m, d, lay))
-    return np.array(com), np.array(tac), m, d, lay
+reference_run = run_targets_c  # plain MuJoCo (C) on the full static field (reference.py)
 
 
 @pytest.fixture(scope="session")
