@@ -92,12 +92,11 @@ def make_generation(cfg: GAConfig, objective: Objective, seeds: tuple):
         rows = history_rows(state.ga.generation, fit)
         nxt = jax.vmap(lambda s, fi: ga.tell(s, fi, cfg))(state.ga, f)
         improved = nxt.best_f < state.ga.best_f
-        best = jax.vmap(lambda fi: ga.ranking(fi)[0])(f)
-        pick = lambda x: jnp.take_along_axis(x, best[:, None], 1)[:, 0]  # noqa: E731
+        col = {k: i for i, k in enumerate(HISTORY_FIELDS)}  # the generation's best V and P
         new = SearchState(
             nxt,
-            jnp.where(improved, pick(fit.V), state.best_V),
-            jnp.where(improved, pick(fit.P), state.best_P),
+            jnp.where(improved, rows[:, col["best_V"]], state.best_V),
+            jnp.where(improved, rows[:, col["best_P"]], state.best_P),
             jnp.where(improved, state.ga.generation, state.best_generation),
         )
         return new, rows

@@ -35,7 +35,7 @@ import numpy as np
 from snake_mjx.config import SearchConfig
 from snake_mjx.configfile import ConfigError
 from snake_mjx.search import (Search, _Parser, add_config_arguments, check_saved_config, resolve,
-                              write_atomic)
+                              run_dirs, write_atomic)
 
 
 class Floor(NamedTuple):
@@ -176,17 +176,11 @@ def search_rows(cfg: SearchConfig, floors: list[Floor], out: Path, log=print) ->
         code = search.run()
         if code:
             return code, rows
-        for fl, d in zip(group, search_dirs(out / kind, names)):
+        for fl, d in zip(group, run_dirs(out / kind, names)):
             best = json.loads((d / "best.json").read_text())
             rows.append({**row_of(fl), "f_mean": best["f"], "V_mean": best["V"], "P_mean": best["P"], **{
                              k: v for k, v in best.items() if k not in ("f", "V", "P", "seed", "floor")}})
     return 0, rows
-
-
-def search_dirs(out: Path, names: list[str]) -> list[Path]:
-    from snake_mjx.search import run_dirs
-
-    return run_dirs(out, names)
 
 
 def rows_csv(rows: list[dict]) -> str:
