@@ -128,9 +128,8 @@ def bench_rollout(floor: str, population: int, duration: float, solver: str = "N
     key = jax.random.PRNGKey(0)
     params = GENE_LOW + (GENE_HIGH - GENE_LOW) * jax.random.uniform(key, (population, 10))
     keys = jax.random.split(key, population)
-    fn = jax.jit(lambda p, k: ro.population(p, k))
-    t0 = time.perf_counter()
-    jax.block_until_ready(fn(params, keys))
+    t0 = time.perf_counter()  # compiled ahead of time, so one timed run suffices (T = 30 s is long)
+    fn = jax.jit(lambda p, k: ro.population(p, k)).lower(params, keys).compile()
     first = time.perf_counter() - t0
     t0 = time.perf_counter()
     score = jax.block_until_ready(fn(params, keys))
@@ -141,6 +140,82 @@ def bench_rollout(floor: str, population: int, duration: float, solver: str = "N
             "duration": duration, "first_call_s": first, "generation_s": run_s,
             "rollouts_per_s": population / run_s, "step_latency_ms": run_s / n_steps * 1e3,
             "peak_bytes": mem, "diverged": int(jnp.sum(score.diverged))}
+
+
+def _profile_stages(sim, mx):
+    """The physics step cut into its stages, in order: each is (name, fn(mx, state) -> (mx, state)).
+    Their composition is `Simulator.step` with a fixed joint target (mjx.forward's order)."""
+    from mujoco import mjx
+
+    from snake_mjx.sim import SimState
+
+    def on_data(*fns):
+        def stage(m, s):
+            d = s.data
+            for fn in fns:
+                d = fn(m, d)
+            return m, SimState(d, s.pool)
+        return stage
+
+    def pool(m, s):
+        if sim.pool is None:
+            return m, s
+        d, p = sim.pool.update(s.data, s.pool)
+        return sim.pool.place(m, p), SimState(d, p)
+
+    return [
+        ("block pool (update, place)", pool),
+        ("kinematics, inertia, factor M", on_data(mjx.kinematics, mjx.com_pos, mjx.camlight,
+                                                  mjx.tendon, mjx.crb, mjx.tendon_armature,
+                                                  mjx.factor_m)),
+        ("collision", on_data(mjx.collision)),
+        ("constraint rows (make_constraint)", on_data(mjx.make_constraint, mjx.transmission)),
+        ("velocity, actuation, smooth accel.", on_data(mjx.fwd_velocity, mjx.fwd_actuation,
+                                                       mjx.fwd_acceleration)),
+        ("constraint solver", on_data(mjx.solve)),
+        ("integrator (Euler)", on_data(mjx.euler)),
+    ]
+
+
+def bench_profile(floor: str, batch: int, steps: int, solver: str = "Newton", **levers) -> dict:
+    """Where a batched step's time goes: each prefix of the step's stages (`_profile_stages`) is
+    timed on its own in a jitted scan of `steps` repetitions, after 100 scripted steps so that the
+    robot stands in contact; a stage's cost is the difference between consecutive prefixes."""
+    import jax
+    import jax.numpy as jnp
+
+    from snake_mjx.scripted import sidewinding_targets
+    from snake_mjx.sim import Simulator
+
+    cfg = _model_config(floor, solver, **levers)
+    sim = Simulator(cfg)
+    mx = sim.model_for(sim.default_params)
+    targets = jnp.asarray(sidewinding_targets(100, cfg.sim.timestep))
+    state = jax.vmap(lambda _: sim.init(mx))(jnp.arange(batch))
+    state = jax.jit(lambda st: jax.lax.scan(
+        lambda s, t: (jax.vmap(lambda si: sim.step(mx, si, t))(s), None), st, targets)[0])(state)
+    stages = _profile_stages(sim, mx)
+    rows, prev_ms = [], 0.0
+    for k in range(1, len(stages) + 1):
+        prefix = [fn for _, fn in stages[:k]]
+
+        def one(s, prefix=prefix):
+            m = mx
+            for fn in prefix:
+                m, s = fn(m, s)
+            return s
+
+        run = jax.jit(lambda st, one=one: jax.lax.scan(
+            lambda s, _: (jax.vmap(one)(s), None), st, None, length=steps)[0])
+        compiled = run.lower(state).compile()
+        jax.block_until_ready(compiled(state))
+        t0 = time.perf_counter()
+        jax.block_until_ready(compiled(state))
+        ms = (time.perf_counter() - t0) / steps * 1e3
+        rows.append({"stage": stages[k - 1][0], "prefix_ms": ms, "stage_ms": ms - prev_ms})
+        prev_ms = ms
+    return {"engine": "mjx-profile", "floor": floor, "batch": batch, "steps": steps,
+            **_levers(cfg), "stages": rows}
 
 
 def _c_rollout_worker(args) -> float:
@@ -215,6 +290,8 @@ def main(argv=None) -> None:
     p.add_argument("--rollouts", default="", help="populations for full-rollout timing, e.g. 64,256")
     p.add_argument("--duration", type=float, default=30.0, help="rollout length for --rollouts")
     p.add_argument("--c-duration", type=float, default=2.0, help="C rollout length (scaled to 30 s)")
+    p.add_argument("--profile", type=int, default=0,
+                   help="batch at which to time the step's stages (0: skip)")
     p.add_argument("--out", default="bench.json")
     a = p.parse_args(argv)
     floors = a.floors.split(",")
@@ -227,7 +304,18 @@ def main(argv=None) -> None:
     print(f"# levers {levers}")
     print(f"{'engine':9} {'floor':5} {'solver':6} {'batch':>6} {'env-steps/s':>12} {'step ms':>8} "
           f"{'first s':>8} {'peak GB':>8}")
+    def keep():  # keep what is measured so far (a long call may be cut off)
+        with open(a.out, "w") as f:
+            json.dump({"info": info, "results": results}, f, indent=2)
+
     for floor in floors:
+        if a.profile:
+            r = bench_profile(floor, a.profile, a.steps, a.solvers.split(",")[0], **levers)
+            results.append(r)
+            keep()
+            for row in r["stages"]:
+                print(f"profile   {floor:5} {a.profile:6d} {row['stage']:36} {row['stage_ms']:8.3f} ms "
+                      f"(cumulative {row['prefix_ms']:.3f} ms)", flush=True)
         for pop in [int(x) for x in a.rollouts.split(",") if x]:
             try:
                 r = bench_rollout(floor, pop, a.duration, a.solvers.split(",")[0], **levers)
@@ -238,9 +326,11 @@ def main(argv=None) -> None:
                 r = {"engine": "mjx-rollout", "floor": floor, "population": pop, "error": f"{type(e).__name__}: {str(e)[:200]}"}
                 print(f"rollout   {floor:5} {pop:6d} {r['error'][:80]}", flush=True)
             results.append(r)
+            keep()
         if a.rollouts and not a.no_c:
             r = bench_c_rollout(floor, a.c_duration, a.processes, a.duration)
             results.append(r)
+            keep()
             print(f"c-rollout {floor:5} {a.processes}p {r['rollouts_per_s']:9.3f} rollouts/s "
                   f"({r['s_per_30s_rollout']:.1f} s per {a.duration:g} s rollout per process)", flush=True)
         for solver in a.solvers.split(","):
@@ -257,15 +347,13 @@ def main(argv=None) -> None:
                     gb = (r["peak_bytes"] or 0) / 1e9
                     print(f"{'mjx':9} {floor:5} {solver:6} {b:6d} {r['env_steps_per_s']:12.0f} "
                           f"{r['step_latency_ms']:8.2f} {r['first_call_s']:8.1f} {gb:8.2f}", flush=True)
-                with open(a.out, "w") as f:  # keep what is measured so far
-                    json.dump({"info": info, "results": results}, f, indent=2)
+                keep()
         if a.batches and not a.no_c:
             r = bench_c(floor, a.c_steps, a.processes)
             results.append(r)
             print(f"{'mujoco-c':9} {floor:5} {a.processes:5d}p {r['env_steps_per_s']:12.0f} "
                   f"({r['steps_per_s_per_process']:.0f}/process, {r['model']})", flush=True)
-    with open(a.out, "w") as f:
-        json.dump({"info": info, "results": results}, f, indent=2)
+    keep()
     print(f"wrote {a.out}")
 
 
