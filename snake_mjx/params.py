@@ -10,13 +10,21 @@ import numpy as np
 from snake_mjx.cpg import PARAM_NAMES
 
 
+# What a search's best.json holds beside the parameters (search.best_record): such a file can be
+# passed wherever a parameter file is asked for, as it is.
+RECORD_KEYS = frozenset({"f", "V", "P", "generation", "seed", "floor"})
+
+
 class ParamsError(ValueError):
     """A parameter file that cannot be used as it is."""
 
 
 def params_from_dict(d: dict) -> np.ndarray:
-    """(10,) float32 vector in Eq. 3 order; keys starting with '_' are comments."""
+    """(10,) float32 vector in Eq. 3 order; keys starting with '_' are comments, and the record
+    keys of a search's best.json (`RECORD_KEYS`) are ignored when all ten parameters are there."""
     keys = {k for k in d if not k.startswith("_")}
+    if set(PARAM_NAMES) <= keys:
+        keys -= RECORD_KEYS
     missing = [k for k in PARAM_NAMES if k not in keys]
     unknown = sorted(keys - set(PARAM_NAMES))
     if missing or unknown:

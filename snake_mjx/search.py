@@ -73,6 +73,7 @@ def history_csv(history: np.ndarray) -> str:
 
 
 def best_record(params: np.ndarray, f: float, V: float, P: float, generation: int, **extra) -> dict:
+    """best.json: the parameters by name, then params.RECORD_KEYS (so it loads as a parameter file)."""
     from snake_mjx.params import params_to_dict
 
     return {**params_to_dict(params), "f": float(f), "V": float(V), "P": float(P),

@@ -37,3 +37,14 @@ def test_evaluate_rejects_bad_parameter_files(tmp_path):
     proc = subprocess.run([sys.executable, "-m", "snake_mjx.evaluate", "--floor", "mud", "--params", str(HARD)],
                           capture_output=True, text=True, cwd=ROOT)
     assert proc.returncode == 2 and "invalid choice" in proc.stderr
+
+
+def test_a_search_best_json_is_a_parameter_file():
+    from snake_mjx.params import RECORD_KEYS, load_params, params_from_dict
+    from snake_mjx.search import best_record
+
+    rec = best_record(load_params(HARD), 812.5, 0.2, 300.0, 7, seed=0, floor="hard")
+    assert set(rec) - set(json.loads(HARD.read_text())) == RECORD_KEYS  # what the loader ignores
+    assert (params_from_dict(rec) == load_params(HARD)).all()
+    with pytest.raises(ValueError, match="missing"):  # record keys do not hide a missing parameter
+        params_from_dict({k: v for k, v in rec.items() if k != "W_t-p"})
