@@ -230,6 +230,13 @@ class GAConfig:
     mutation_rate: float = 1.0 / 120  # per bit: one flipped bit per genome on average
     elite: int = 2  # best individuals copied unchanged (elitism, Sec. 4.2)
     bits: int = 12  # Sec. 4.2
+    # The paper's future work (Sec. 6): search Eq. 9's internal parameters too, as 5 more genes
+    # (cpg.INTERNAL_NAMES: beta, w_fe, tau, tau', u0) on these ranges. Our choice of ranges: they
+    # hold CPGConfig's defaults and span periods of about 0.25-2.5 s and Matsuoka's oscillating
+    # region 1 + tau/tau' < w_fe < 1 + beta as well as non-oscillating corners (which score badly).
+    internal_genes: bool = False
+    internal_low: tuple = (1.0, 1.0, 0.05, 0.1, 0.5)
+    internal_high: tuple = (10.0, 5.0, 0.5, 1.0, 2.0)
 
     def __post_init__(self):
         if self.population < 2:
@@ -246,6 +253,13 @@ class GAConfig:
                 raise ValueError(f"{name} must be in [0, 1], got {getattr(self, name)}")
         if not 1 <= self.bits <= 24:
             raise ValueError(f"bits must be in 1..24, got {self.bits}")
+        if len(self.internal_low) != 5 or len(self.internal_high) != 5:
+            raise ValueError("internal_low and internal_high need 5 values (beta, w_fe, tau, tau', u0)")
+        if not all(lo < hi for lo, hi in zip(self.internal_low, self.internal_high)):
+            raise ValueError(f"internal_low must be below internal_high, got {self.internal_low} "
+                             f"and {self.internal_high}")
+        if min(self.internal_low[2:4]) <= 0:
+            raise ValueError(f"the time constants tau, tau' must stay positive, got lows {self.internal_low[2:4]}")
 
 
 @dataclasses.dataclass(frozen=True)

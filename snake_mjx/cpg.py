@@ -11,6 +11,10 @@ CPGs ahead, flexor to flexor and extensor to extensor:
 
 Tactile feedback (Eq. 2) enters both neurons of joint k's CPG equally:
 Feed_k = F_front * s_k + F_back * s_(k+1), with (F_p-f, F_p-b) for pitch and (F_y-f, F_y-b) for yaw.
+
+The internal parameters of Eq. 9 (beta, w_fe, tau, tau', u0) come from `CPGConfig`, or, when the
+GA searches them too (`GAConfig.internal_genes`, the paper's future work), from five more entries
+of the parameter vector (`INTERNAL_NAMES`); either way they travel inside the `Network`.
 """
 
 from __future__ import annotations
@@ -26,6 +30,8 @@ from snake_mjx.config import CPGConfig
 # Eq. 3: the searched parameter vector a, in this order.
 PARAM_NAMES = ("W_t-p", "W_t-y", "W_p-y", "W_p-p", "W_y-p", "W_y-y", "F_p-f", "F_p-b", "F_y-f", "F_y-b")
 N_PARAMS = len(PARAM_NAMES)
+# Optional genes after them: the oscillator's internal parameters (CPGConfig's names).
+INTERNAL_NAMES = ("beta", "w_fe", "tau", "tau_prime", "u0")
 
 
 class CPGState(NamedTuple):
@@ -33,11 +39,22 @@ class CPGState(NamedTuple):
     v: jax.Array  # (n_cpg, 2) adaptation
 
 
+class Internal(NamedTuple):
+    """Eq. 9's internal parameters, shared by every oscillator of one individual."""
+
+    beta: jax.Array  # adaptation gain
+    w_fe: jax.Array  # flexor/extensor mutual inhibition
+    tau: jax.Array  # s, membrane time constant
+    tau_prime: jax.Array  # s, adaptation time constant
+    u0: jax.Array  # tonic drive
+
+
 class Network(NamedTuple):
-    """Weights of one individual, as matrices (pure data, vmappable)."""
+    """One individual's CPG network (pure data, vmappable)."""
 
     w: jax.Array  # (n_cpg, n_cpg): w[j, i] is the weight from CPG j to CPG i
     feedback: jax.Array  # (n_cpg, n_links): Feed_i = feedback[i] @ s
+    internal: Internal
 
 
 def _xp(x):
@@ -66,13 +83,23 @@ def wiring(n_joints: int = 14) -> tuple[np.ndarray, np.ndarray]:
     return conn, fb
 
 
-def network(params, n_joints: int = 14) -> Network:
-    """The connection and feedback matrices of Figure 6 from the 10 parameters of Eq. 3."""
+def network(params, n_joints: int = 14, cfg: CPGConfig = CPGConfig()) -> Network:
+    """The connection and feedback matrices of Figure 6 from the 10 parameters of Eq. 3, and the
+    internal parameters: from `cfg`, or from 5 more entries (INTERNAL_NAMES order) if given."""
     xp = _xp(params)
     params = xp.asarray(params)
+    n = params.shape[-1]
+    if n == N_PARAMS + len(INTERNAL_NAMES):
+        internal = Internal(*(params[N_PARAMS + i] for i in range(len(INTERNAL_NAMES))))
+        params = params[:N_PARAMS]
+    elif n == N_PARAMS:
+        internal = Internal(*(xp.asarray(getattr(cfg, k), params.dtype) for k in INTERNAL_NAMES))
+    else:
+        raise ValueError(f"a parameter vector has {N_PARAMS} or {N_PARAMS + len(INTERNAL_NAMES)} "
+                         f"entries, got {n}")
     conn, fb = wiring(n_joints)
     return Network(xp.tensordot(params, conn.astype(params.dtype), 1),
-                   xp.tensordot(params, fb.astype(params.dtype), 1))
+                   xp.tensordot(params, fb.astype(params.dtype), 1), internal)
 
 
 def init_state(key: jax.Array, n_cpg: int, cfg: CPGConfig) -> CPGState:
@@ -82,19 +109,19 @@ def init_state(key: jax.Array, n_cpg: int, cfg: CPGConfig) -> CPGState:
     return CPGState(u=u, v=jnp.zeros((n_cpg, 2)))
 
 
-def derivative(state: CPGState, net: Network, feed, cfg: CPGConfig) -> CPGState:
+def derivative(state: CPGState, net: Network, feed) -> CPGState:
     """Right-hand side of Eq. 9 for all CPGs at once; `feed` is (n_cpg,)."""
-    xp = _xp(state.u)
+    xp, c = _xp(state.u), net.internal
     y = xp.maximum(state.u, 0.0)
     coupling = net.w.T @ y  # (n_cpg, 2): sum_j w_ji y_j, flexor to flexor, extensor to extensor
-    du = (-state.u + coupling - cfg.w_fe * y[:, ::-1] - cfg.beta * state.v + cfg.u0 + feed[:, None]) / cfg.tau
-    dv = (-state.v + y) / cfg.tau_prime
+    du = (-state.u + coupling - c.w_fe * y[:, ::-1] - c.beta * state.v + c.u0 + feed[:, None]) / c.tau
+    dv = (-state.v + y) / c.tau_prime
     return CPGState(du, dv)
 
 
-def rk4_step(state: CPGState, net: Network, feed, dt: float, cfg: CPGConfig) -> CPGState:
+def rk4_step(state: CPGState, net: Network, feed, dt: float) -> CPGState:
     """One classical Runge-Kutta step of Eq. 9 with the feedback held over the step."""
-    f = lambda s: derivative(s, net, feed, cfg)  # noqa: E731
+    f = lambda s: derivative(s, net, feed)  # noqa: E731
     add = lambda s, k, h: CPGState(s.u + h * k.u, s.v + h * k.v)  # noqa: E731
     k1 = f(state)
     k2 = f(add(state, k1, dt / 2))

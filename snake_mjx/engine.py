@@ -2,7 +2,7 @@
 
 `SearchState` batches the GA state of Sec. 4.2 over runs (seeds, or floors in a sweep); a
 generation is `ask -> objective -> tell` for all runs at once, and returns one history row per
-run. The objective is a function `(params (R, P, 10), keys (R, P, 2)) -> Fitness (R, P)`: the
+run. The objective is a function `(params (R, P, n_genes), keys (R, P, 2)) -> Fitness (R, P)`: the
 batched rollout (`rollout_objective`) or, in tests, a cheap known problem.
 
 CPG-noise keys are `fold_in(run key, generation)`, so a generation's evaluation depends only on
@@ -83,7 +83,7 @@ def make_generation(cfg: GAConfig, objective: Objective, seeds: tuple):
     run_keys = eval_keys(seeds)
 
     def generation(state: SearchState):
-        params = jax.vmap(lambda s: ga.ask(s, cfg))(state.ga)  # (R, P, 10)
+        params = jax.vmap(lambda s: ga.ask(s, cfg))(state.ga)  # (R, P, n_genes): 10, or 15 with internal genes
         keys = jax.vmap(lambda k, g: jax.random.split(jax.random.fold_in(k, g), cfg.population))(
             run_keys, state.ga.generation)
         fit = objective(params, keys)

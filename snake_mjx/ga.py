@@ -2,7 +2,8 @@
 
 Genotype: each of the 10 parameters of Eq. 3 is a 12-bit unsigned integer (most significant bit
 first) mapped linearly onto its range, W_* in [0, 2] and F_* in [-0.2, 0.2]; the genome is their
-concatenation (120 bits). One generation: rank by fitness = -f (a diverged individual, f = inf or
+concatenation (120 bits); with `GAConfig.internal_genes`, 5 more parameters (Eq. 9's internal
+ones, on their configured ranges) follow (180 bits). One generation: rank by fitness = -f (a diverged individual, f = inf or
 NaN, ranks last), keep the `elite` best unchanged, and fill the rest by ranking selection with
 truncation rank k_t (p_k proportional to k_t - k for ranks k < k_t, zero from k_t on: the
 "constant rate" decrease of Sec. 4.2), uniform crossover, and bit-flip ("simple") mutation.
@@ -24,6 +25,19 @@ from snake_mjx.config import GAConfig  # noqa: F401  (re-exported: the GA's sett
 
 GENE_LOW = np.array([0.0] * 6 + [-0.2] * 4, np.float32)  # Sec. 4.2
 GENE_HIGH = np.array([2.0] * 6 + [0.2] * 4, np.float32)
+
+
+def gene_bounds(cfg: GAConfig) -> tuple[np.ndarray, np.ndarray]:
+    """(low, high) of every gene: Eq. 3's 10, then the internal ones if they are searched."""
+    if not cfg.internal_genes:
+        return GENE_LOW, GENE_HIGH
+    return (np.concatenate([GENE_LOW, np.asarray(cfg.internal_low, np.float32)]),
+            np.concatenate([GENE_HIGH, np.asarray(cfg.internal_high, np.float32)]))
+
+
+def params_of(genomes, cfg: GAConfig) -> jax.Array:
+    """(..., n_genes) parameter values of genomes under `cfg` (bits and ranges)."""
+    return decode(genomes, cfg.bits, *gene_bounds(cfg))
 
 
 class GAState(NamedTuple):
@@ -63,7 +77,8 @@ def ranking(f: jax.Array) -> jax.Array:
     return jnp.lexsort((jnp.arange(f.size), jnp.where(bad, 0.0, f), bad))
 
 
-def init(key: jax.Array, cfg: GAConfig, n_genes: int = 10) -> GAState:
+def init(key: jax.Array, cfg: GAConfig) -> GAState:
+    n_genes = len(gene_bounds(cfg)[0])
     key, sub = jax.random.split(key)
     genomes = jax.random.bernoulli(sub, 0.5, (cfg.population, n_genes * cfg.bits))
     return GAState(key, genomes, jnp.zeros((), jnp.int32), genomes[0], jnp.asarray(jnp.inf, jnp.float32))
@@ -71,7 +86,7 @@ def init(key: jax.Array, cfg: GAConfig, n_genes: int = 10) -> GAState:
 
 def ask(state: GAState, cfg: GAConfig) -> jax.Array:
     """(population, n_genes) parameters to evaluate."""
-    return decode(state.genomes, cfg.bits)
+    return params_of(state.genomes, cfg)
 
 
 def tell(state: GAState, f: jax.Array, cfg: GAConfig) -> GAState:

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from snake_mjx.cpg import PARAM_NAMES
+from snake_mjx.cpg import INTERNAL_NAMES, PARAM_NAMES
 
 
 # What a search's best.json holds beside the parameters (search.best_record): such a file can be
@@ -20,22 +20,28 @@ class ParamsError(ValueError):
 
 
 def params_from_dict(d: dict) -> np.ndarray:
-    """(10,) float32 vector in Eq. 3 order; keys starting with '_' are comments, and the record
-    keys of a search's best.json (`RECORD_KEYS`) are ignored when all ten parameters are there."""
+    """(10,) float32 vector in Eq. 3 order, or (15,) when the 5 internal parameters
+    (cpg.INTERNAL_NAMES) are there too. Keys starting with '_' are comments, and the record keys
+    of a search's best.json (`RECORD_KEYS`) are ignored when all ten parameters are there."""
     keys = {k for k in d if not k.startswith("_")}
     if set(PARAM_NAMES) <= keys:
         keys -= RECORD_KEYS
-    missing = [k for k in PARAM_NAMES if k not in keys]
-    unknown = sorted(keys - set(PARAM_NAMES))
+    internal = [k for k in INTERNAL_NAMES if k in keys]
+    names = PARAM_NAMES + (INTERNAL_NAMES if internal else ())
+    missing = [k for k in names if k not in keys]
+    unknown = sorted(keys - set(names))
     if missing or unknown:
         raise ParamsError(f"parameters: missing {missing or 'none'}, unknown {unknown or 'none'}; "
-                          f"expected keys {', '.join(PARAM_NAMES)}")
+                          f"expected keys {', '.join(PARAM_NAMES)} (and optionally all of "
+                          f"{', '.join(INTERNAL_NAMES)})")
     try:
-        vec = np.array([float(d[k]) for k in PARAM_NAMES], np.float32)
+        vec = np.array([float(d[k]) for k in names], np.float32)
     except (TypeError, ValueError) as e:
         raise ParamsError(f"parameters must be numbers: {e}") from None
     if not np.isfinite(vec).all():
         raise ParamsError("parameters must be finite")
+    if internal and min(vec[len(PARAM_NAMES) + 2:len(PARAM_NAMES) + 4]) <= 0:
+        raise ParamsError("the time constants tau and tau_prime must be positive")
     return vec
 
 
@@ -52,4 +58,7 @@ def load_params(path: str | Path) -> np.ndarray:
 
 
 def params_to_dict(vec) -> dict:
-    return {k: float(v) for k, v in zip(PARAM_NAMES, np.asarray(vec, np.float64))}
+    vec = np.asarray(vec, np.float64)
+    if vec.shape[-1] not in (len(PARAM_NAMES), len(PARAM_NAMES) + len(INTERNAL_NAMES)):
+        raise ValueError(f"a parameter vector has 10 or 15 entries, got {vec.shape[-1]}")
+    return {k: float(v) for k, v in zip(PARAM_NAMES + INTERNAL_NAMES, vec)}

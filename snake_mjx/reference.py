@@ -113,7 +113,7 @@ def cpg_rollout_c(cfg: ModelConfig, m: mujoco.MjModel, layout: Layout, params, k
 
     from snake_mjx import cpg
 
-    net = cpg.network(np.asarray(params, np.float64), layout.n_joints)
+    net = cpg.network(np.asarray(params, np.float64), layout.n_joints, cpg_cfg)
     dt = cfg.sim.timestep
     d = mujoco.MjData(m)
     for _ in range(n_settle):
@@ -125,7 +125,7 @@ def cpg_rollout_c(cfg: ModelConfig, m: mujoco.MjModel, layout: Layout, params, k
     coms, torques = [], []
     for _ in range(n_steps):
         feed = cpg.feedback_input(net, tactile_c(m, d, layout), feedback)
-        state = cpg.rk4_step(state, net, feed, dt, cpg_cfg)
+        state = cpg.rk4_step(state, net, feed, dt)
         servo_step_c(cfg, layout, m, d, cpg.joint_targets(state))
         coms.append(d.xipos[layout.link_body].T @ mass / mass.sum())
         torques.append(-d.qfrc_constraint[layout.servo_ref_dof])

@@ -62,7 +62,7 @@ class Rollout:
         """(model, network, carry, com at t = 0) of one individual after settling."""
         sim, lay = self.sim, self.sim.layout
         mx = sim.model_for(sim.default_params if floor is None else floor)
-        net = cpg.network(params, lay.n_joints)
+        net = cpg.network(params, lay.n_joints, self.cpg_cfg)
         state0 = self.settle(mx)
         carry = Carry(state0, cpg.init_state(key, lay.n_joints + 1, self.cpg_cfg),
                       jnp.zeros(()), jnp.array(True))
@@ -73,7 +73,7 @@ class Rollout:
         sim, lay = self.sim, self.sim.layout
         s = tactile(mx, c.sim.data, lay)
         feed = cpg.feedback_input(net, s, feedback)
-        cs = cpg.rk4_step(c.cpg, net, feed, self.dt, self.cpg_cfg)
+        cs = cpg.rk4_step(c.cpg, net, feed, self.dt)
         target = cpg.joint_targets(cs)
         st = sim.step(mx, c.sim, target)
         tau = applied_joint_torque(lay, st.data)
@@ -102,7 +102,7 @@ class Rollout:
 
     def population(self, params: jax.Array, keys: jax.Array, floor: Optional[FloorParams] = None,
                    feedback: bool = True) -> Score:
-        """Scores of a population (P, 10) with keys (P,); `floor` batched (P,) or shared."""
+        """Scores of a population (P, 10 or 15) with keys (P,); `floor` batched (P,) or shared."""
         floor_axis = None
         if floor is not None and jnp.ndim(floor.spring_constant) == 1:
             floor_axis = 0

@@ -198,7 +198,7 @@ class Search:
         if jax.process_index() != 0:  # multi-host: the GA state is the same everywhere; one writes
             return
 
-        params = np.asarray(ga.decode(state.ga.best_genome, self.cfg.ga.bits))
+        params = np.asarray(ga.params_of(state.ga.best_genome, self.cfg.ga))
         for i, d in enumerate(run_dirs(self.out, self.names)):
             write_atomic(d / "history.csv", history_csv(history[i]))
             rec = best_record(params[i], state.ga.best_f[i], state.best_V[i], state.best_P[i],
@@ -214,7 +214,7 @@ class Search:
                           f"{self.cfg.floor.kind} floor, population {self.cfg.ga.population}, "
                           f"T = {self.cfg.objective.duration:g} s")
         if self.top_view is not None:
-            params = np.asarray(ga.decode(state.ga.best_genome, self.cfg.ga.bits))
+            params = np.asarray(ga.params_of(state.ga.best_genome, self.cfg.ga))
             for i, d in enumerate(run_dirs(self.out, self.names)):
                 self.top_view(params[i], d / "top_view.png")
         self.log(f"wrote {self.out}")
@@ -252,6 +252,8 @@ def add_config_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--seed", type=int, help="random seed (run.seed)")
     p.add_argument("--runs", type=int, help="independent runs side by side (run.runs)")
     p.add_argument("--no-feedback", action="store_true", help="cut the tactile feedback (run.feedback)")
+    p.add_argument("--internal-genes", action="store_true",
+                   help="also search the CPG's beta, w_fe, tau, tau', u0 (ga.internal_genes)")
     p.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE",
                    help="set any config value, e.g. --set ga.mutation_rate=0.01 (repeatable)")
     p.add_argument("--resume", action="store_true",
@@ -295,6 +297,7 @@ def resolve(a: argparse.Namespace, out: Optional[Path] = None, check: bool = Tru
         ("ga", "generations", a.generations), ("objective", "duration", a.duration),
         ("run", "seed", a.seed), ("run", "runs", a.runs),
         ("run", "feedback", False if a.no_feedback else None),
+        ("ga", "internal_genes", True if a.internal_genes else None),
     ]:
         if value is not None:
             flags.setdefault(section, {})[key] = value

@@ -28,9 +28,8 @@ def period_and_amplitude(t, y):
     return np.diff(tc).mean(), 0.5 * (y.max() - y.min())
 
 
-def numpy_single_oscillator(T):
+def numpy_single_oscillator(T, c=CFG):
     """float64 reference: one flexor/extensor pair of Eq. 9, no inputs, tight tolerances."""
-    c = CFG
 
     def rhs(_, x):
         u, v = x[:2], x[2:]
@@ -46,11 +45,11 @@ def numpy_single_oscillator(T):
 
 
 def jax_network_outputs(params, T, key=jax.random.PRNGKey(0), cfg=CFG):
-    net = cpg.network(jnp.asarray(params))
+    net = cpg.network(jnp.asarray(params), cfg=cfg)
     state = cpg.init_state(key, 15, cfg)
 
     def body(s, _):
-        s = cpg.rk4_step(s, net, jnp.zeros(15), DT, cfg)
+        s = cpg.rk4_step(s, net, jnp.zeros(15), DT)
         return s, cpg.output(s)
 
     _, ys = jax.jit(lambda s: jax.lax.scan(body, s, None, length=int(round(T / DT))))(state)
@@ -70,6 +69,28 @@ def test_single_oscillator_matches_float64_integration():
     assert 0.8 < per_ref < 1.2  # the chosen internal parameters give about 1 Hz
     # Matsuoka's oscillation condition holds for the defaults
     assert 1 + CFG.tau / CFG.tau_prime < CFG.w_fe < 1 + CFG.beta
+
+
+def test_internal_genes_set_the_oscillator_like_the_config():
+    """Searched internal parameters (5 entries after Eq. 3's 10) act exactly as CPGConfig's: the
+    default values give the network of a 10-vector, and other values (a slower, stronger
+    oscillator) give the cycle of a float64 integration with those values."""
+    base = load_params("soft")
+    defaults = [getattr(CFG, k) for k in cpg.INTERNAL_NAMES]
+    a, b = cpg.network(jnp.asarray(base)), cpg.network(jnp.asarray(np.r_[base, defaults]))
+    for x, y in zip(jax.tree.leaves(a), jax.tree.leaves(b)):
+        np.testing.assert_allclose(np.asarray(x), np.asarray(y), rtol=1e-6)
+    other = CPGConfig(beta=4.0, w_fe=2.5, tau=0.3, tau_prime=0.5, u0=1.5, init_noise=0.0)
+    genes = np.r_[np.zeros(10), [getattr(other, k) for k in cpg.INTERNAL_NAMES]].astype(np.float32)
+    T = 25.0
+    t, ys = jax_network_outputs(genes, T, cfg=CPGConfig(init_noise=0.0))  # cfg's own values unused
+    t_ref, y_ref = numpy_single_oscillator(T, other)
+    per, amp = period_and_amplitude(t[t > 10], ys[t > 10, 0])
+    per_ref, amp_ref = period_and_amplitude(t_ref[t_ref > 10], y_ref[t_ref > 10])
+    assert per == pytest.approx(per_ref, rel=0.01) and amp == pytest.approx(amp_ref, rel=0.01)
+    assert per > 1.3 * period_and_amplitude(*numpy_single_oscillator(T))[0]  # not the default cycle
+    with pytest.raises(ValueError, match="10 or 15"):
+        cpg.network(jnp.zeros(12))
 
 
 @pytest.mark.parametrize("floor", ["soft", "hard"])

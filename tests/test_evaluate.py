@@ -48,3 +48,16 @@ def test_a_search_best_json_is_a_parameter_file():
     assert (params_from_dict(rec) == load_params(HARD)).all()
     with pytest.raises(ValueError, match="missing"):  # record keys do not hide a missing parameter
         params_from_dict({k: v for k, v in rec.items() if k != "W_t-p"})
+
+
+def test_parameter_files_with_internal_parameters():
+    from snake_mjx.params import params_from_dict, params_to_dict
+
+    base = json.loads(HARD.read_text())
+    full = {**base, "beta": 5.0, "w_fe": 2.5, "tau": 0.25, "tau_prime": 0.5, "u0": 1.2}
+    vec = params_from_dict(full)
+    assert vec.shape == (15,) and params_to_dict(vec)["tau_prime"] == pytest.approx(0.5)
+    with pytest.raises(ValueError, match="missing"):  # all five or none
+        params_from_dict({**base, "beta": 5.0})
+    with pytest.raises(ValueError, match="positive"):
+        params_from_dict({**full, "tau": 0.0})

@@ -105,3 +105,20 @@ def test_converges_on_a_known_target_and_best_never_worsens():
 def test_bad_config_is_rejected(kw):
     with pytest.raises(ValueError):
         ga.GAConfig(**{"population": 64, **kw})
+
+
+def test_internal_genes_extend_the_genome_on_their_ranges():
+    cfg = ga.GAConfig(population=64, truncation_rank=32, internal_genes=True)
+    low, high = ga.gene_bounds(cfg)
+    assert len(low) == 15
+    np.testing.assert_allclose(low[10:], cfg.internal_low, rtol=1e-6)
+    np.testing.assert_allclose(high[10:], cfg.internal_high, rtol=1e-6)
+    state = ga.init(jax.random.PRNGKey(0), cfg)
+    assert state.genomes.shape == (64, 15 * cfg.bits)
+    x = np.asarray(ga.ask(state, cfg))
+    assert x.shape == (64, 15) and np.all(x >= low - 1e-6) and np.all(x <= high + 1e-6)
+    np.testing.assert_allclose(ga.params_of(jnp.ones(180, bool), cfg), high, rtol=1e-6)
+    assert ga.ask(ga.init(jax.random.PRNGKey(0), ga.GAConfig(population=8, truncation_rank=4)),
+                  ga.GAConfig(population=8, truncation_rank=4)).shape == (8, 10)  # off by default
+    with pytest.raises(ValueError, match="below"):
+        ga.GAConfig(internal_low=(1.0, 1.0, 0.05, 0.1, 3.0))

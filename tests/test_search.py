@@ -7,6 +7,7 @@ rollout on the hard floor with a tiny population and a 1 s horizon.
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import json
 import os
@@ -60,6 +61,29 @@ def test_search_improves_and_best_never_worsens(tmp_path):
     assert best_so_far[-1] - 1 < 0.5 * (h[0, 1] - 1)  # distance to the target halved
     best = json.loads((tmp_path / "best.json").read_text())
     assert best["f"] == pytest.approx(best_so_far.min(), rel=1e-6)
+
+
+def test_internal_genes_reach_best_json_and_load_back(tmp_path):
+    """--internal-genes: 15 genes per individual, best.json names all 15, and it loads as a
+    parameter file of 15 values (snake_mjx.evaluate --params)."""
+    from snake_mjx.cpg import INTERNAL_NAMES
+    from snake_mjx.params import load_params
+
+    target = jnp.concatenate([TARGET, jnp.array([5.0, 3.0, 0.2, 0.4, 1.0])])
+    seen = []
+
+    def objective(params, keys):
+        seen.append(params.shape)
+        f = 1.0 + jnp.sum((params - target) ** 2, -1)
+        return engine.Fitness(f, 1.0 / f, jnp.sum(params, -1), jnp.zeros(f.shape, bool))
+
+    cfg = dataclasses.replace(cfg_of(generations=3), ga=dataclasses.replace(cfg_of().ga, internal_genes=True))
+    assert run(cfg, tmp_path, objective=objective) == 0
+    assert seen[0][-1] == 15
+    best = json.loads((tmp_path / "best.json").read_text())
+    assert all(k in best for k in INTERNAL_NAMES) and 1.0 <= best["beta"] <= 10.0
+    assert load_params(tmp_path / "best.json").shape == (15,)
+    assert loads(dumps(cfg)) == cfg
 
 
 def test_resume_is_exact(tmp_path):

@@ -1,14 +1,18 @@
 # Device call 2 of session 3 (about 10 minutes): the hard-floor rollout benchmark of issue 3 (full
-# T = 30 s rollouts of 64..4096 individuals, the 16-core C pool running the same controller beside
-# them), the hard-floor GA search (3 seeds, one batch; SIGTERM checkpoints it at its limit), then
-# the validation matrix of Figure 14 on both floors (VALIDATE_S seconds of simulated time).
+# T = 30 s rollouts of 64 and 4096 individuals, the 16-core C pool running the same controller
+# beside them), the hard-floor GA search (3 seeds, one batch; SIGTERM checkpoints it at its
+# limit), the validation matrix of Figure 14 on both floors (VALIDATE_S s of simulated time), and
+# issue 6's sweep of the soft-found and hard-found parameters over E = 1e3..1e5 Pa and hard.
 source experiments/device/setup.sh
-timeout 230 python3 -m snake_mjx.bench --floors hard --solvers Newton --rollouts 64,1024,4096 \
+timeout 170 python3 -m snake_mjx.bench --floors hard --solvers Newton --rollouts 64,4096 \
   --duration 30 --c-duration 2 --batches '' --out $OUT/bench_hard_rollouts.json 2>&1 | q
 echo "== bench done at $SECONDS s"
-bash experiments/search_floor.sh hard $(( ${SEARCH_UNTIL:-400} - SECONDS )) 2>&1 | q
+bash experiments/search_floor.sh hard $(( ${SEARCH_UNTIL:-330} - SECONDS )) 2>&1 | q
 tar czf $OUT/hard.tgz experiments/runs/hard experiments/results/search_hard
 echo "== hard done at $SECONDS s"
-timeout $(( ${LIMIT:-580} - SECONDS )) python3 experiments/validate.py --duration ${VALIDATE_S:-10} \
+timeout $(( ${VALIDATE_UNTIL:-450} - SECONDS )) python3 experiments/validate.py --duration ${VALIDATE_S:-10} \
   --out $OUT/validation 2>&1 | q
 echo "== validation done at $SECONDS s"
+timeout $(( ${LIMIT:-575} - SECONDS )) bash experiments/sweep_floors.sh evaluate 2>&1 | q
+tar czf $OUT/sweep.tgz experiments/results/sweep_eval_*
+echo "== sweep done at $SECONDS s"
