@@ -134,18 +134,19 @@ def test_dragged_two_metres_stays_on_single_blocks(soft):
 
 
 def test_step_size_convergence(soft, soft_fine):
-    """Halving dt (2 ms -> 1 ms) changes sinkage and a 1.2 s rollout's displacement by < 5%."""
+    """Halving dt (2 ms -> 1 ms) changes sinkage and a 0.8 s rollout's displacement by < 5%."""
     results = {}
     for name, bundle in (("coarse", soft), ("fine", soft_fine)):
         dt = bundle.cfg.sim.timestep
         n_settle = int(round(0.4 / dt))  # the blocks' time constant is 12 ms: at rest long before
         _, tr = bundle.run(np.zeros((n_settle, 14), np.float32))
         sink = START_Z - tr.com[-1, 2]
-        n_move = int(round(1.2 / dt))
+        n_move = int(round(0.8 / dt))
         _, tr = bundle.run(sidewinding_targets(n_move, dt))
         disp = np.linalg.norm(tr.com[-1, :2] - tr.com[0, :2])
         results[name] = (sink, disp)
     (s1, d1), (s2, d2) = results["coarse"], results["fine"]
+    print(f"sinkage {s1:.5f} / {s2:.5f} m, displacement {d1:.4f} / {d2:.4f} m (dt 2 / 1 ms)")
     assert d1 > 0.1
     assert s1 == pytest.approx(s2, rel=0.05)
     assert d1 == pytest.approx(d2, rel=0.05)

@@ -19,8 +19,10 @@ def hard_rollout(hard):
     ro = Rollout(hard.sim, objective=ObjectiveConfig(duration=DURATION))
     ro.single_nofb_jit = jax.jit(lambda p, k: ro.single(p, k, feedback=False))
     ro.trace_jit = jax.jit(lambda p, k: ro.single(p, k, trace=True))
-    ro.population_jit = jax.jit(lambda p, k: ro.population(p, k))
-    ro.population_nofb_jit = jax.jit(lambda p, k: ro.population(p, k, feedback=False))
+    # feedback as a traced switch: one compiled population program serves both conditions
+    population = jax.jit(lambda p, k, fb: ro.population(p, k, feedback=fb))
+    ro.population_jit = lambda p, k: population(p, k, jnp.asarray(True))
+    ro.population_nofb_jit = lambda p, k: population(p, k, jnp.asarray(False))
     return ro
 
 
