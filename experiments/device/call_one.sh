@@ -3,7 +3,7 @@
 # a re-run continues), then the Figure 14 validation matrix at VALIDATE_S s. Stage ends are
 # absolute times (s since the start) so that the call ends inside the device's 10 minutes.
 source experiments/device/setup.sh
-timeout 150 python3 -m snake_mjx.bench --floors soft --solvers Newton --max-contact-points 160 \
+timeout ${BENCH_S:-150} python3 -m snake_mjx.bench --floors soft --solvers Newton --max-contact-points 160 \
   --rollouts 96 --duration 1 --c-duration 1 --batches 64,1024 --steps 30 --c-steps 300 \
   --out $OUT/bench_soft_cap160.json 2>&1 | q
 echo "== bench done at $SECONDS s"
