@@ -210,9 +210,9 @@ def test_cli_end_to_end_on_the_hard_floor(tmp_path):
     """The real rollout: every output file is written, and re-running continues the search."""
     out = tmp_path / "cli"
     env = dict(os.environ, JAX_COMPILATION_CACHE_DIR=str(tmp_path / "jax_cache"))
-    def cmd(generations):
+    def cmd(generations, *extra):
         return [sys.executable, "-m", "snake_mjx.search", "--population", "4", "--generations",
-                str(generations), "--duration", "1", "--out", str(out)]
+                str(generations), "--duration", "1", "--out", str(out), *extra]
 
     r = subprocess.run(cmd(2), capture_output=True, text=True, env=env, timeout=900)
     assert r.returncode == 0, r.stderr[-2000:]
@@ -223,7 +223,7 @@ def test_cli_end_to_end_on_the_hard_floor(tmp_path):
     best = json.loads((out / "best.json").read_text())
     assert set(best) >= {"W_t-p", "F_y-b", "f", "V", "P", "generation"}
     assert np.isfinite(best["f"]) and best["V"] > 0
-    r = subprocess.run(cmd(3), capture_output=True, text=True, env=env, timeout=900)
+    r = subprocess.run(cmd(3, "--no-top-view"), capture_output=True, text=True, env=env, timeout=900)
     assert r.returncode == 0, r.stderr[-2000:]
     assert "resuming" in r.stdout
     assert len((out / "history.csv").read_text().splitlines()) == 4
