@@ -180,7 +180,8 @@ def _profile_stages(sim, mx):
 def bench_profile(floor: str, batch: int, steps: int, solver: str = "Newton", **levers) -> dict:
     """Where a batched step's time goes: each prefix of the step's stages (`_profile_stages`) is
     timed on its own in a jitted scan of `steps` repetitions, after 100 scripted steps so that the
-    robot stands in contact; a stage's cost is the difference between consecutive prefixes."""
+    robot stands in contact; a stage's cost is the difference between consecutive prefixes (so
+    small negative values are noise; the solver's iteration count varies with the state)."""
     import jax
     import jax.numpy as jnp
 
@@ -200,6 +201,9 @@ def bench_profile(floor: str, batch: int, steps: int, solver: str = "Newton", **
         prefix = [fn for _, fn in stages[:k]]
 
         def one(s, prefix=prefix):
+            # a 1e-9 rad nudge per repetition: without it the stages' inputs are loop-invariant
+            # and XLA hoists them out of the timing loop (measured: collision "cost" 0.05 ms)
+            s = s._replace(data=s.data.replace(qpos=s.data.qpos + 1e-9))
             m = mx
             for fn in prefix:
                 m, s = fn(m, s)
