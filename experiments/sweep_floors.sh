@@ -12,8 +12,8 @@ stage=$1; limit=${2:-0}
 E=1e3:1e5:8
 floors=$(python3 -c "from snake_mjx.sweep import parse_moduli; print(','.join(f'{e:g}' for e in parse_moduli('$E')))")
 cfg=experiments/configs/sweep.toml
-best() {  # the best.json with the smallest f under a search folder
-  python3 -c "import json,sys,pathlib; fs=sorted(pathlib.Path(sys.argv[1]).glob('**/best.json')); print(min(fs, key=lambda f: json.loads(f.read_text())['f']))" "$1"
+best() {  # the best.json with the smallest f of a search folder (snake_mjx.search.best_file)
+  python3 -c "import sys; from snake_mjx.search import best_file; print(best_file(sys.argv[1]))" "$1"
 }
 limited() { if [ "$limit" -gt 0 ]; then timeout -s TERM "$limit" "$@"; else "$@"; fi; }
 keep() {  # small result files of a run folder -> experiments/results/<name>

@@ -25,26 +25,18 @@ from pathlib import Path
 import numpy as np
 
 from snake_mjx.configfile import load
-from snake_mjx.params import load_params
+from snake_mjx.params import load_params, params_to_dict
 
 RESULTS = Path(__file__).resolve().parent / "results"
 PAPER = Path(__file__).resolve().parent / "params"
 
 
 def best_of(folder: Path) -> tuple[np.ndarray, dict]:
-    """Parameters with the smallest f over a search's runs (run_*/best.json or best.json)."""
-    files = sorted(folder.glob("run_*/best.json")) or [folder / "best.json"]
-    recs = [json.loads(f.read_text()) for f in files]
-    rec = min(recs, key=lambda r: r["f"])
-    from snake_mjx.params import params_from_dict
+    """Parameters with the smallest f over a search's runs, and their best.json record."""
+    from snake_mjx.search import best_file
 
-    return params_from_dict({k: v for k, v in rec.items() if k in _names()}), rec
-
-
-def _names():
-    from snake_mjx.cpg import PARAM_NAMES
-
-    return PARAM_NAMES
+    path = best_file(folder)
+    return load_params(path), json.loads(path.read_text())
 
 
 def initial_individual(cfg, seed: int = 0) -> np.ndarray:
@@ -128,7 +120,7 @@ def main(argv=None) -> int:
         w.writerows(rows)
     np.savez_compressed(a.out / "top_view_traces.npz", dt=np.float32(0.05), **traces)
     (a.out / "validation_params.json").write_text(json.dumps(
-        {k: dict(zip(_names(), map(float, v))) for k, v in sets.items()}, indent=2) + "\n")
+        {k: params_to_dict(v) for k, v in sets.items()}, indent=2) + "\n")
     (a.out / "validation_sources.json").write_text(json.dumps(
         {"alpha": alpha_rec, "beta": beta_rec, "duration": a.duration, "runs": a.runs,
          "device": str(jax.devices()[0])}, indent=2) + "\n")

@@ -40,7 +40,7 @@ def params_from_dict(d: dict) -> np.ndarray:
         raise ParamsError(f"parameters must be numbers: {e}") from None
     if not np.isfinite(vec).all():
         raise ParamsError("parameters must be finite")
-    if internal and min(vec[len(PARAM_NAMES) + 2:len(PARAM_NAMES) + 4]) <= 0:
+    if internal and min(vec[names.index("tau")], vec[names.index("tau_prime")]) <= 0:
         raise ParamsError("the time constants tau and tau_prime must be positive")
     return vec
 

@@ -84,6 +84,13 @@ def run_dirs(out: Path, names: list[str]) -> list[Path]:
     return [out] if len(names) == 1 else [out / name for name in names]
 
 
+def best_file(out: Path) -> Path:
+    """The best.json with the smallest f among a search's runs (run_*/best.json, or the
+    best.json of a single run): what experiments take as "the parameters found"."""
+    files = sorted(Path(out).glob("run_*/best.json")) or [Path(out) / "best.json"]
+    return min(files, key=lambda f: json.loads(f.read_text())["f"])
+
+
 # ---- the loop -----------------------------------------------------------------------------------
 @dataclasses.dataclass
 class Search:

@@ -2,10 +2,7 @@
 # the missing soft-floor rows (batches 64 and 1024 with the contact cap, rollouts of the search's
 # batch, the 16-core C pool), where a soft step's time goes (--profile), and hard-floor rollouts.
 source experiments/device/setup.sh
-timeout ${SOFT_S:-110} python3 -m snake_mjx.bench --floors soft --solvers Newton --max-contact-points 160 \
-  --rollouts 96 --duration 1 --c-duration 1 --batches 64,1024 --steps 30 --c-steps 300 \
-  --out $OUT/bench_soft_cap160.json 2>&1 | q
-echo "== soft bench done at $SECONDS s"
+soft_rows ${SOFT_S:-110}
 timeout $(( ${PROFILE_UNTIL:-240} - SECONDS )) python3 -m snake_mjx.bench --floors soft --solvers Newton \
   --max-contact-points 160 --batches '' --no-c --profile 96 --steps 10 --out $OUT/profile_soft.json 2>&1 | q
 echo "== profile done at $SECONDS s"

@@ -7,12 +7,8 @@ source experiments/device/setup.sh
 timeout 170 python3 -m snake_mjx.bench --floors hard --solvers Newton --rollouts 64,4096 \
   --duration 30 --c-duration 2 --batches '' --out $OUT/bench_hard_rollouts.json 2>&1 | q
 echo "== bench done at $SECONDS s"
-bash experiments/search_floor.sh hard $(( ${SEARCH_UNTIL:-330} - SECONDS )) 2>&1 | q
-tar czf $OUT/hard.tgz experiments/runs/hard experiments/results/search_hard
-echo "== hard done at $SECONDS s"
-timeout $(( ${VALIDATE_UNTIL:-450} - SECONDS )) python3 experiments/validate.py --duration ${VALIDATE_S:-10} \
-  --out $OUT/validation 2>&1 | q
-echo "== validation done at $SECONDS s"
+search hard ${SEARCH_UNTIL:-330}
+validation ${VALIDATE_UNTIL:-450} ${VALIDATE_S:-10}
 timeout $(( ${LIMIT:-575} - SECONDS )) bash experiments/sweep_floors.sh evaluate 2>&1 | q
 tar czf $OUT/sweep.tgz experiments/results/sweep_eval_*
 echo "== sweep done at $SECONDS s"
