@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from snake_mjx.configfile import load
-from snake_mjx.params import load_params, params_to_dict
+from snake_mjx.params import load_params, params_to_dict, with_internal
 
 RESULTS = Path(__file__).resolve().parent / "results"
 PAPER = Path(__file__).resolve().parent / "params"
@@ -81,6 +81,8 @@ def main(argv=None) -> int:
     for floor, cfg in (("soft", soft_cfg), ("hard", hard_cfg)):
         cfg = dataclasses.replace(cfg, objective=dataclasses.replace(cfg.objective, duration=a.duration))
         ro = Rollout(Simulator(cfg.model), cfg.cpg, cfg.objective)
+        if len({len(v) for v in sets.values()}) > 1:  # a set with searched internal genes
+            sets = {k: with_internal(v, cfg.cpg) for k, v in sets.items()}
         params = jnp.asarray(np.stack([sets[n] for n, fb in conditions for _ in range(a.runs)]))
         feedback = jnp.asarray([fb for n, fb in conditions for _ in range(a.runs)])
         keys = jnp.tile(jax.random.split(jax.random.PRNGKey(2023), a.runs), (len(conditions), 1))

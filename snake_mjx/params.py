@@ -57,6 +57,18 @@ def load_params(path: str | Path) -> np.ndarray:
     return params_from_dict(d)
 
 
+def with_internal(vec, cpg_cfg) -> np.ndarray:
+    """The (15,) form of a parameter vector: a (10,) one gets `cpg_cfg`'s internal parameters
+    appended, which gives the identical network (cpg.network); a (15,) one is returned as it is.
+    Lets sets with and without searched internal genes share one batch."""
+    vec = np.asarray(vec, np.float32)
+    if vec.shape[-1] == len(PARAM_NAMES):
+        return np.concatenate([vec, np.array([getattr(cpg_cfg, k) for k in INTERNAL_NAMES], np.float32)])
+    if vec.shape[-1] != len(PARAM_NAMES) + len(INTERNAL_NAMES):
+        raise ValueError(f"a parameter vector has 10 or 15 entries, got {vec.shape[-1]}")
+    return vec
+
+
 def params_to_dict(vec) -> dict:
     vec = np.asarray(vec, np.float64)
     if vec.shape[-1] not in (len(PARAM_NAMES), len(PARAM_NAMES) + len(INTERNAL_NAMES)):

@@ -76,8 +76,10 @@ def test_internal_genes_set_the_oscillator_like_the_config():
     default values give the network of a 10-vector, and other values (a slower, stronger
     oscillator) give the cycle of a float64 integration with those values."""
     base = load_params("soft")
-    defaults = [getattr(CFG, k) for k in cpg.INTERNAL_NAMES]
-    a, b = cpg.network(jnp.asarray(base)), cpg.network(jnp.asarray(np.r_[base, defaults]))
+    padded = params.with_internal(base, CFG)  # how a 10-value set joins a batch of 15-value ones
+    np.testing.assert_array_equal(padded[10:], np.float32([getattr(CFG, k) for k in cpg.INTERNAL_NAMES]))
+    np.testing.assert_array_equal(params.with_internal(padded, CPGConfig(beta=9.0)), padded)
+    a, b = cpg.network(jnp.asarray(base)), cpg.network(jnp.asarray(padded))
     for x, y in zip(jax.tree.leaves(a), jax.tree.leaves(b)):
         np.testing.assert_allclose(np.asarray(x), np.asarray(y), rtol=1e-6)
     other = CPGConfig(beta=4.0, w_fe=2.5, tau=0.3, tau_prime=0.5, u0=1.5, init_noise=0.0)
