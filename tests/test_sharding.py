@@ -1,7 +1,8 @@
 """The population over several devices (issue 8), on CPU with 4 simulated host devices.
 
-Each run is a subprocess, since the device count is fixed when JAX starts. Feedback is off and
-the horizon short, so that the comparison is about sharding and padding, not about how a
+Each run is a subprocess, since the device count is fixed when JAX starts. The hard floor (its
+step compiles in ~40 s on CPU against the soft floor's ~150 s; the sharding is the same code),
+feedback off and the horizon short, so that the comparison is about sharding and padding, not about how a
 different batch layout's float rounding grows through tactile feedback (tests/test_rollout.py).
 """
 
@@ -18,7 +19,7 @@ import pytest
 
 from snake_mjx.cpg import PARAM_NAMES
 
-ARGS = ["--population", "6", "--duration", "0.1", "--no-feedback", "--no-top-view",
+ARGS = ["--floor", "hard", "--population", "6", "--duration", "0.1", "--no-feedback", "--no-top-view",
         "--set", "run.checkpoint_every=1"]  # 6 individuals on 4 devices: 2 padded members
 
 
