@@ -53,7 +53,9 @@ def init(seeds, cfg: GAConfig) -> SearchState:
     keys = jnp.stack([jax.random.fold_in(jax.random.PRNGKey(s), 0) for s in seeds])
     state = jax.vmap(lambda k: ga.init(k, cfg))(keys)
     n = len(seeds)
-    return SearchState(state, jnp.full(n, jnp.nan), jnp.full(n, jnp.nan), jnp.full(n, -1, jnp.int32))
+    # explicit dtypes: a weakly typed float here would make the second generation compile again
+    return SearchState(state, jnp.full(n, jnp.nan, jnp.float32), jnp.full(n, jnp.nan, jnp.float32),
+                       jnp.full(n, -1, jnp.int32))
 
 
 def eval_keys(seeds) -> jax.Array:

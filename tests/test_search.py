@@ -94,6 +94,10 @@ def test_resume_is_exact(tmp_path):
     for name in ("run_0", "run_1"):
         assert files(straight / name) == files(split / name)
     assert len((split / "run_0" / "history.csv").read_text().splitlines()) == 7
+    # one compiled generation served all three searches: the fresh state, its successors and
+    # the restored checkpoint (a weakly typed or uncommitted state would compile it again)
+    cfg = cfg_of(generations=6, runs=2)
+    assert engine.make_generation(cfg.ga, quadratic, (0, 1))._cache_size() == 1
 
 
 def slow_quadratic(params, keys):
