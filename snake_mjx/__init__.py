@@ -6,6 +6,12 @@ with jaxlib 0.9.2 and 0.10.2). The flag touches only the CPU backend, and it mus
 jax is first imported, so import snake_mjx before jax (or export XLA_FLAGS yourself). jaxlib
 0.11 no longer knows the flag and aborts on it (seen on the GPU machine, jaxlib 0.11.2), so it is
 set only for older jaxlib.
+
+It also makes float32 matrix products full float32 (`jax_default_matmul_precision = "highest"`)
+unless JAX_DEFAULT_MATMUL_PRECISION is set: JAX's default on NVIDIA GPUs since Ampere is
+TensorFloat-32 (10-bit mantissa) inside MJX's dense mass-matrix and constraint algebra
+(MuJoCo Playground sets the same; google-deepmind/mujoco_playground#86). CPU is float32 either
+way. docs/benchmarks.md has what it changed on an H100.
 """
 
 import os as _os
@@ -24,5 +30,13 @@ def _jaxlib_accepts_flag() -> bool:
 
 if _jaxlib_accepts_flag() and _FLAG not in _os.environ.get("XLA_FLAGS", ""):
     _os.environ["XLA_FLAGS"] = (_os.environ.get("XLA_FLAGS", "") + " " + _FLAG).strip()
+
+_PRECISION = "JAX_DEFAULT_MATMUL_PRECISION"
+if _PRECISION not in _os.environ:
+    _os.environ[_PRECISION] = "highest"  # read by jax when it is first imported
+    import sys as _sys
+
+    if "jax" in _sys.modules:  # imported before us: set it the other way
+        _sys.modules["jax"].config.update("jax_default_matmul_precision", "highest")
 
 __version__ = "0.1.0"
