@@ -78,7 +78,21 @@ def main(argv=None) -> int:
     label = lambda name, fb: name if fb else name.replace("alpha", "alpha'").replace("beta", "beta'")  # noqa: E731
     rows, traces = [], {}
     a.out.mkdir(parents=True, exist_ok=True)
-    for floor, cfg in (("soft", soft_cfg), ("hard", hard_cfg)):
+
+    def write():  # after each floor, so a run stopped on the second keeps the first
+        with open(a.out / "validation.csv", "w", newline="") as f:
+            w = csv.DictWriter(f, fieldnames=list(rows[0]), lineterminator="\n")
+            w.writeheader()
+            w.writerows(rows)
+        np.savez_compressed(a.out / "top_view_traces.npz", dt=np.float32(0.05), **traces)
+        (a.out / "validation_params.json").write_text(json.dumps(
+            {k: params_to_dict(v) for k, v in sets.items()}, indent=2) + "\n")
+        (a.out / "validation_sources.json").write_text(json.dumps(
+            {"alpha": alpha_rec, "beta": beta_rec, "duration": a.duration, "runs": a.runs,
+             "device": str(jax.devices()[0].device_kind),
+             "matmul_precision": str(jax.config.jax_default_matmul_precision)}, indent=2) + "\n")
+
+    for floor, cfg in (("hard", hard_cfg), ("soft", soft_cfg)):  # the quick one first
         cfg = dataclasses.replace(cfg, objective=dataclasses.replace(cfg.objective, duration=a.duration))
         ro = Rollout(Simulator(cfg.model), cfg.cpg, cfg.objective)
         if len({len(v) for v in sets.values()}) > 1:  # a set with searched internal genes
@@ -116,16 +130,7 @@ def main(argv=None) -> int:
                 if r == 0:  # Figures 12-13: the first run of each condition
                     traces[f"{floor}/{label(name, fb)}"] = np.asarray(link_pos[i], np.float32)
                 i += 1
-    with open(a.out / "validation.csv", "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=list(rows[0]), lineterminator="\n")
-        w.writeheader()
-        w.writerows(rows)
-    np.savez_compressed(a.out / "top_view_traces.npz", dt=np.float32(0.05), **traces)
-    (a.out / "validation_params.json").write_text(json.dumps(
-        {k: params_to_dict(v) for k, v in sets.items()}, indent=2) + "\n")
-    (a.out / "validation_sources.json").write_text(json.dumps(
-        {"alpha": alpha_rec, "beta": beta_rec, "duration": a.duration, "runs": a.runs,
-         "device": str(jax.devices()[0])}, indent=2) + "\n")
+        write()
     print(f"wrote {a.out / 'validation.csv'} and {a.out / 'top_view_traces.npz'}")
     return 0
 

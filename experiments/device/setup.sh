@@ -14,6 +14,15 @@ soft_rows() {
   echo "== soft rows done at $SECONDS s"
 }
 
+# precision PRECISION...: the first generation of the hard search under each matmul precision
+precision() {
+  for p in "$@"; do
+    JAX_DEFAULT_MATMUL_PRECISION=$p timeout 150 python3 experiments/precision_check.py \
+      --out $OUT/precision_$p.json 2>&1 | q
+  done
+  echo "== precision checks done at $SECONDS s"
+}
+
 # search FLOOR UNTIL_S: that floor's GA search (experiments/search_floor.sh, 3 seeds, SIGTERM
 # checkpoints it), its runs and small results tarred into $OUT
 search() {
@@ -24,6 +33,8 @@ search() {
 
 # validation UNTIL_S DURATION_S: the Figure 14 matrix on both floors
 validation() {
-  timeout $(( $1 - SECONDS )) python3 experiments/validate.py --duration "$2" --out $OUT/validation 2>&1 | q
+  local left=$(( $1 - SECONDS ))
+  if [ "$left" -le 0 ]; then echo "== validation skipped: no time left at $SECONDS s"; return; fi
+  timeout "$left" python3 experiments/validate.py --duration "$2" --out $OUT/validation 2>&1 | q
   echo "== validation done at $SECONDS s"
 }
