@@ -73,29 +73,47 @@ def fig11(results: Path, figures: Path) -> Path:
     return path
 
 
+MOVED_M = 0.05  # |d| over T above which a run counts as having moved (table's "moved" column)
+
+
 def validation_table(rows: list[dict]) -> dict:
-    """(params, floor) -> {f, V, P: (mean, std), n}."""
+    """(params, floor) -> {f, V, P: (mean, std), runs: {f, V, P: values}, median_f, moved, n}."""
     out = {}
     for r in rows:
         out.setdefault((r["params"], r["floor"]), []).append(r)
     stats = {}
     for key, rs in out.items():
         ok = [r for r in rs if r["diverged"] != "True"]
-        stats[key] = {k: (np.mean([float(r[k]) for r in ok]), np.std([float(r[k]) for r in ok]))
-                      if ok else (np.nan, np.nan) for k in ("f", "V", "P")}
+        vals = {k: np.array([float(r[k]) for r in ok]) for k in ("f", "V", "P", "displacement")}
+        stats[key] = {k: (vals[k].mean(), vals[k].std()) if ok else (np.nan, np.nan) for k in ("f", "V", "P")}
+        stats[key]["runs"] = vals
+        stats[key]["median_f"] = float(np.median(vals["f"])) if ok else np.nan
+        stats[key]["moved"] = int(np.sum(vals["displacement"] > MOVED_M))
         stats[key]["n"] = len(ok)
     return stats
 
 
 def fig14(stats: dict, names: list[str], path: Path, title: str) -> Path:
+    """Bars: mean and standard deviation over the runs, as the paper's Figure 14; dots: each run
+    (a bimodal condition, some runs standing still, shows as two clusters). f on a log axis: a
+    run that barely moves has f = A/V in the millions."""
     plt = _plt()
-    fig, axes = plt.subplots(1, 3, figsize=(11, 3.4), dpi=120)
+    fig, axes = plt.subplots(1, 3, figsize=(11, 3.6), dpi=120)
     x = np.arange(len(names))
-    for ax, k, label in zip(axes, ("f", "V", "P"), ("f", "V (m/s)", "P (W)")):
+    empty = {"f": (np.nan, np.nan), "V": (np.nan, np.nan), "P": (np.nan, np.nan), "runs": {}}
+    for ax, k, label in zip(axes, ("f", "V", "P"), ("f (log)", "V (m/s)", "P (W)")):
         for j, floor in enumerate(("soft", "hard")):
-            m = [stats.get((n, floor), {k: (np.nan, np.nan)})[k][0] for n in names]
-            s = [stats.get((n, floor), {k: (np.nan, np.nan)})[k][1] for n in names]
-            ax.bar(x + (j - 0.5) * 0.38, m, 0.38, yerr=s, capsize=3, label=f"on the {floor} floor")
+            st = [stats.get((n, floor), empty) for n in names]
+            m = np.array([s[k][0] for s in st])
+            sd = np.array([s[k][1] for s in st])
+            lower = np.minimum(sd, 0.9 * m) if k == "f" else sd  # a log axis has no zero
+            off = (j - 0.5) * 0.38
+            ax.bar(x + off, m, 0.38, yerr=[lower, sd], capsize=3, alpha=0.8, label=f"on the {floor} floor")
+            for i, s in enumerate(st):
+                v = s["runs"].get(k, [])
+                ax.plot(np.full(len(v), x[i] + off), v, "o", ms=2.5, mfc="none", mec="k", mew=0.5)
+        if k == "f":
+            ax.set_yscale("log")
         ax.set_xticks(x, names, fontsize=8)
         ax.set_ylabel(label)
         ax.grid(True, axis="y", alpha=0.3)
@@ -162,17 +180,22 @@ def table1(results: Path) -> str:
 
 
 def validation_md(stats: dict, names: list[str]) -> str:
-    head = ("| parameters | f on soft | V on soft (m/s) | P on soft (W) | f on hard | V on hard (m/s) | P on hard (W) |\n"
-            "| --- | ---: | ---: | ---: | ---: | ---: | ---: |\n")
+    head = ("| parameters | f on soft | median f | moved | V on soft (m/s) | P on soft (W) "
+            "| f on hard | median f | moved | V on hard (m/s) | P on hard (W) |\n"
+            "| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |\n")
     lines = []
     for n in names:
         cells = []
         for floor in ("soft", "hard"):
             s = stats.get((n, floor))
-            for k, fmt in (("f", "{:.1f} ± {:.1f}"), ("V", "{:.4f} ± {:.4f}"), ("P", "{:.2f} ± {:.2f}")):
-                cells.append(fmt.format(*s[k]) if s else "-")
+            if not s:
+                cells += ["-"] * 5
+                continue
+            cells += ["{:.1f} ± {:.1f}".format(*s["f"]), f"{s['median_f']:.1f}", f"{s['moved']}/{s['n']}",
+                      "{:.4f} ± {:.4f}".format(*s["V"]), "{:.2f} ± {:.2f}".format(*s["P"])]
         lines.append(f"| {n} | " + " | ".join(cells) + " |")
-    return head + "\n".join(lines)
+    return (head + "\n".join(lines) + f"\n\nmean ± standard deviation over the runs; moved: runs "
+            f"with |d| > {MOVED_M} m in T.")
 
 
 def fill(doc: Path, blocks: dict[str, str]) -> None:
@@ -200,10 +223,14 @@ def main(argv=None) -> int:
         stats = validation_table(read_csv(val))
         ours = ["alpha", "beta", "alpha'", "beta'"]
         paper = ["paper alpha", "paper beta", "paper alpha'", "paper beta'"]
+        src = a.results / "validation_sources.json"
+        src = json.loads(src.read_text()) if src.exists() else {}
+        n = max(st["n"] for st in stats.values())
+        how = f"{n} runs each" + (f", T = {src['duration']:g} s" if "duration" in src else "")
         written.append(fig14(stats, ours, a.figures / "fig14_validation_ours.png",
-                             "Figure 14 with our parameters (5 runs each, T = 30 s)"))
+                             f"Figure 14 with our parameters ({how})"))
         written.append(fig14(stats, paper, a.figures / "fig14_validation_paper.png",
-                             "Figure 14 with the paper's Table 1 parameters in our simulator"))
+                             f"Figure 14 with the paper's Table 1 parameters in our simulator ({how})"))
         blocks["validation"] = validation_md(stats, ours + paper + ["before search"])
     t = fig12_13(a.results, a.figures)
     if t:
