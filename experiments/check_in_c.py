@@ -1,0 +1,89 @@
+"""A validation condition on the hard floor re-run in plain MuJoCo (C), float64 CPG, same keys.
+
+Answers "is what MJX did with these parameters a property of the model or of MJX?": the same
+robot, servo, settle, sensors and CPG equations (`reference.cpg_rollout_c`), started from the
+same seeded CPG perturbations as `validate.py` (PRNGKey(2023) split into --runs), and, beside
+each run, the MJX row of experiments/results/validation.csv when there is one. Prints per run the
+displacement |d|, V, P and f, and writes them as JSON.
+
+On the hard floor with feedback on, two simulators part ways within a fraction of a second (the
+rigid chain's contact forces are nearly indeterminate; README "Known limits"), so compare the
+distribution over runs, not run by run.
+
+    python experiments/check_in_c.py --params experiments/results/search_hard/run_2/best.json \\
+        --label beta --duration 5 --out experiments/results/check_in_c_beta_hard.json
+"""
+
+from __future__ import annotations
+
+import snake_mjx  # noqa: F401
+
+import argparse
+import csv
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from snake_mjx.params import load_params
+
+RESULTS = Path(__file__).resolve().parent / "results"
+
+
+def mjx_rows(label: str, floor: str = "hard") -> dict[int, dict]:
+    path = RESULTS / "validation.csv"
+    if not path.exists():
+        return {}
+    with open(path) as f:
+        return {int(r["run"]): r for r in csv.DictReader(f) if r["params"] == label and r["floor"] == floor}
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--params", type=Path, required=True)
+    p.add_argument("--label", default=None, help="validation.csv's name for these parameters")
+    p.add_argument("--no-feedback", action="store_true")
+    p.add_argument("--duration", type=float, default=5.0)
+    p.add_argument("--runs", type=int, default=5)
+    p.add_argument("--out", type=Path)
+    a = p.parse_args(argv)
+    import jax
+
+    from snake_mjx.config import CPGConfig, FloorConfig, ModelConfig, ObjectiveConfig
+    from snake_mjx.reference import cpg_rollout_c
+    from snake_mjx.sim import Simulator
+
+    cfg = ModelConfig(floor=FloorConfig(kind="hard"))
+    obj = ObjectiveConfig(duration=a.duration)
+    sim = Simulator(cfg)
+    dt = cfg.sim.timestep
+    n_steps, n_settle = int(round(obj.duration / dt)), int(round(obj.settle_time / dt))
+    params = load_params(a.params)
+    keys = jax.random.split(jax.random.PRNGKey(2023), a.runs)  # validate.py's keys
+    ref = mjx_rows(a.label, "hard") if a.label else {}
+    runs = []
+    for r, key in enumerate(keys):
+        t0 = time.perf_counter()
+        com, tau, com0 = cpg_rollout_c(cfg, sim.mj_model, sim.layout, params, key, CPGConfig(),
+                                       n_settle, n_steps, feedback=not a.no_feedback)
+        disp = float(np.linalg.norm(com[-1, :2] - com0[:2]))
+        P = float(np.sum(np.abs(obj.supply_voltage * obj.current_per_torque * tau)) * dt / obj.duration)
+        V = disp / obj.duration
+        row = {"run": r, "displacement": disp, "V": V, "P": P, "f": obj.A / V + obj.B * P if V > 0 else float("inf"),
+               "seconds": time.perf_counter() - t0}
+        if r in ref:
+            row["mjx"] = {k: float(ref[r][k]) for k in ("displacement", "V", "P", "f")}
+        runs.append(row)
+        mj = f"   MJX |d| {row['mjx']['displacement']:.3f} m  P {row['mjx']['P']:6.1f} W" if "mjx" in row else ""
+        print(f"run {r}: C |d| {disp:.3f} m  V {V:.4f} m/s  P {P:6.1f} W  f {row['f']:10.1f}{mj}", flush=True)
+    if a.out:
+        a.out.write_text(json.dumps({"params": str(a.params), "label": a.label, "floor": "hard",
+                                     "feedback": not a.no_feedback, "duration": a.duration,
+                                     "runs": runs}, indent=2) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
