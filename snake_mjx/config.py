@@ -137,6 +137,14 @@ class FloorConfig:
         """Height of the floor's top surface at rest: L, the thickness under gravity."""
         return self.thickness
 
+    @property
+    def ground_height(self) -> float:
+        """The rigid ground the soft floor lies on, L below its surface (our choice: Sec. 2.2
+        only says L is large enough for the deformation a lying robot causes). Without it a
+        link pressed down by its servos went through the 6 cm of blocks and, once below their
+        spheres, fell (a link 16 m down after 5 s of a searched gait on the H100, 2026-12-13)."""
+        return self.surface_height - self.thickness
+
 
 @dataclasses.dataclass(frozen=True)
 class SimConfig:

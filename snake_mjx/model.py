@@ -169,6 +169,13 @@ def block_body_xml(cfg: ModelConfig, name: str, pos) -> str:
     )
 
 
+def ground_xml(cfg: ModelConfig) -> str:
+    """The rigid ground under the soft floor (FloorConfig.ground_height): it only stops the
+    robot, the blocks pass through it (no pair, no contype)."""
+    return (f'    <geom name="ground" type="plane" size="0 0 0.05" pos="0 0 {_fmt(cfg.floor.ground_height)}" '
+            'rgba="0.3 0.3 0.32 1"/>')
+
+
 def pair_friction(cfg: ModelConfig) -> str:
     fr = max(cfg.robot.friction, cfg.floor.friction)  # MuJoCo combines geom frictions by max
     return _fmt([fr, fr, 0.005, 0.0001, 0.0001])
@@ -190,6 +197,7 @@ def build_mjcf(cfg: ModelConfig) -> str:
             'rgba="0.6 0.6 0.65 1"/>'
         )
     else:
+        out.append(ground_xml(cfg))
         for i in range(n):
             for s in range(floor.slots_per_link):
                 out.append(block_body_xml(cfg, f"{i}_{s}", (0, 0, PARK_HEIGHT)))
@@ -209,6 +217,10 @@ def build_mjcf(cfg: ModelConfig) -> str:
                     f'    <pair geom1="sphere_{i}_{s}" geom2="capsule_{i}" condim="3" '
                     f'friction="{friction}"/>'
                 )
+        for i in range(n):  # after the block pairs, whose order the pool relies on
+            out.append(
+                f'    <pair geom1="ground" geom2="capsule_{i}" condim="3" friction="{friction}"/>'
+            )
     out.append("  </contact>")
     out.append("</mujoco>")
     return "\n".join(out)

@@ -14,7 +14,8 @@ import mujoco
 import numpy as np
 
 from snake_mjx.config import ModelConfig
-from snake_mjx.model import Layout, block_body_xml, make_layout, options_xml, robot_xml, servo_tendons_xml
+from snake_mjx.model import (Layout, block_body_xml, ground_xml, make_layout, options_xml, robot_xml,
+                             servo_tendons_xml)
 
 
 def build_reference_mjcf(
@@ -34,6 +35,7 @@ def build_reference_mjcf(
         f'  <default><geom contype="0" conaffinity="1" condim="3" friction="{fr} 0.005 0.0001"/></default>'
     )
     out.append("  <worldbody>")
+    out.append(ground_xml(cfg))  # conaffinity 1 (default): it stops the robot, not the blocks
     for i in ix:
         for j in iy:
             out.append(block_body_xml(cfg, f"{i}_{j}", (i * pitch, j * pitch, rest_z)))

@@ -4,6 +4,8 @@ The reference (`snake_mjx.reference`) is the same robot on a static field of rea
 2 cm cell, at least 1.6 m x 0.6 m, simulated by MuJoCo's C engine with its own collision search.
 """
 
+import copy
+
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -12,7 +14,7 @@ import pytest
 from conftest import SETTLE_STEPS
 from snake_mjx.config import GRAVITY, ModelConfig
 from snake_mjx.sim import trace_of
-from snake_mjx.reference import block_qpos
+from snake_mjx.reference import block_qpos, servo_step_c
 from snake_mjx.scripted import sidewinding_targets
 
 CFG = ModelConfig()
@@ -131,6 +133,32 @@ def test_dragged_two_metres_stays_on_single_blocks(soft):
     assert com[:, 2].min() > START_Z - 0.04
     # and it is carried by blocks all the way (after the first 50 ms of touch-down)
     assert support[25:].min() > 0.5 * WEIGHT
+
+
+PRESS_N = 300.0  # N on one link: what its neighbours' servos can push with (8.4 N m / 0.03 m)
+
+
+def test_link_pressed_into_the_floor_stops_on_the_ground(soft, soft_static, reference_static):
+    """A link pushed down far harder than its ~10 blocks can carry (58 N/m each, 6 cm deep) ends
+    on the rigid ground under the soft floor, in MJX as in plain MuJoCo on the full field; it
+    does not go through (without the ground a searched gait left a link 16 m down)."""
+    state, _ = soft_static
+    lay, link = soft.sim.layout, 7
+    force = np.zeros((soft.mx.nbody, 6), np.float32)
+    force[lay.link_body[link], 2] = -PRESS_N
+    state = state._replace(data=state.data.replace(xfrc_applied=jnp.asarray(force)))
+    state, tr = soft.run(np.zeros((200, 14), np.float32), state=state)  # 0.4 s
+    z = float(state.data.xipos[lay.link_body[link], 2])
+    on_ground = CFG.floor.ground_height + CFG.robot.radius
+    assert np.isfinite(np.asarray(state.data.qpos)).all() and int(state.pool.overflow) == 0
+    assert on_ground - 0.005 < z < on_ground + 0.005  # on the ground, not in or above it
+
+    _, _, m_ref, d_ref, lay_ref = reference_static
+    d_ref = copy.deepcopy(d_ref)
+    d_ref.xfrc_applied[lay_ref.link_body[link], 2] = -PRESS_N
+    for _ in range(200):
+        servo_step_c(CFG, lay_ref, m_ref, d_ref, np.zeros(14))
+    assert float(d_ref.xipos[lay_ref.link_body[link], 2]) == pytest.approx(z, abs=0.003)
 
 
 def test_step_size_convergence(soft, soft_fine):
