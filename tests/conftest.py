@@ -2,6 +2,8 @@
 
 import snake_mjx  # noqa: F401  (sets XLA_FLAGS before jax is imported)
 
+import copy
+
 import numpy as np
 import pytest
 
@@ -22,6 +24,13 @@ class Bundle:
         self.mx = self.sim.model_for(self.sim.default_params)
         self.runner = ChunkRunner(self.sim, chunk)
 
+    def with_model(self, cfg: ModelConfig, mx) -> "Bundle":
+        """This bundle's compiled runner on another model of the same structure (a different
+        timestep, say: it is a traced model field, so nothing compiles again)."""
+        other = copy.copy(self)
+        other.cfg, other.mx = cfg, mx
+        return other
+
     def run(self, targets, mx=None, state=None):
         mx = self.mx if mx is None else mx
         state = self.sim.init(mx) if state is None else state
@@ -39,9 +48,12 @@ def hard():
 
 
 @pytest.fixture(scope="session")
-def soft_fine():
-    """The soft floor at half the time step, for step-size convergence."""
-    return Bundle(ModelConfig(sim=SimConfig(timestep=0.001)), chunk=2 * CHUNK)
+def soft_fine(soft):
+    """The soft floor at half the time step, for step-size convergence, run by `soft`'s
+    compiled chunk (one soft compile fewer: ~2 min of CI)."""
+    cfg = ModelConfig(sim=SimConfig(timestep=0.001))
+    fine = Simulator(cfg)
+    return soft.with_model(cfg, fine.model_for(fine.default_params))
 
 
 reference_run = run_targets_c  # plain MuJoCo (C) on the full static field (reference.py)

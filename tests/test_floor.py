@@ -176,5 +176,7 @@ def test_step_size_convergence(soft, soft_fine):
     (s1, d1), (s2, d2) = results["coarse"], results["fine"]
     print(f"sinkage {s1:.5f} / {s2:.5f} m, displacement {d1:.4f} / {d2:.4f} m (dt 2 / 1 ms)")
     assert d1 > 0.1
+    assert float(soft_fine.mx.opt.timestep) == pytest.approx(0.001)  # the fine model, same compiled chunk
+    assert soft.runner._run._cache_size() == 1
     assert s1 == pytest.approx(s2, rel=0.05)
     assert d1 == pytest.approx(d2, rel=0.05)
