@@ -4,7 +4,9 @@ Answers "is what MJX did with these parameters a property of the model or of MJX
 robot, servo, settle, sensors and CPG equations (`reference.cpg_rollout_c`), started from the
 same seeded CPG perturbations as `validate.py` (PRNGKey(2023) split into --runs), and, beside
 each run, the MJX row of experiments/results/validation.csv when there is one. Prints per run the
-displacement |d|, V, P and f, and writes them as JSON.
+displacement |d|, V, P and f, and, over the run's last second, the largest joint angle and the
+middle link's angular velocity about its own axis (a straight body rolling like a log shows
+joints at 0 and a steady spin), and writes them as JSON.
 
 On the hard floor with feedback on, two simulators part ways within a fraction of a second (the
 rigid chain's contact forces are nearly indeterminate; README "Known limits"), so compare the
@@ -64,20 +66,36 @@ def main(argv=None) -> int:
     keys = jax.random.split(jax.random.PRNGKey(2023), a.runs)  # validate.py's keys
     ref = mjx_rows(a.label, "hard") if a.label else {}
     runs = []
+    lay, middle = sim.layout, sim.layout.link_body[sim.layout.n_links // 2]
+    last_s = int(round(1.0 / dt))
     for r, key in enumerate(keys):
         t0 = time.perf_counter()
-        com, tau, com0 = cpg_rollout_c(cfg, sim.mj_model, sim.layout, params, key, CPGConfig(),
-                                       n_settle, n_steps, feedback=not a.no_feedback)
+        late = []  # over the last second: |joint angle| max, the middle link's spin about its axis
+
+        def observe(d, late=late):
+            if len(late) < n_steps - last_s:
+                late.append(None)
+                return
+            axis = d.xmat[middle].reshape(3, 3)[:, 0]
+            late.append((np.abs(d.qpos[lay.joint_qpos]).max(), float(d.cvel[middle][:3] @ axis)))
+
+        com, tau, com0 = cpg_rollout_c(cfg, sim.mj_model, lay, params, key, CPGConfig(),
+                                       n_settle, n_steps, feedback=not a.no_feedback, on_step=observe)
+        late = np.array([x for x in late if x is not None])
         disp = float(np.linalg.norm(com[-1, :2] - com0[:2]))
         P = float(np.sum(np.abs(obj.supply_voltage * obj.current_per_torque * tau)) * dt / obj.duration)
         V = disp / obj.duration
         row = {"run": r, "displacement": disp, "V": V, "P": P, "f": obj.A / V + obj.B * P if V > 0 else float("inf"),
+               "last_second_max_joint_deg": float(np.degrees(late[:, 0].max())),
+               "last_second_axial_spin_rad_s": float(late[:, 1].mean()),
                "seconds": time.perf_counter() - t0}
         if r in ref:
             row["mjx"] = {k: float(ref[r][k]) for k in ("displacement", "V", "P", "f")}
         runs.append(row)
         mj = f"   MJX |d| {row['mjx']['displacement']:.3f} m  P {row['mjx']['P']:6.1f} W" if "mjx" in row else ""
-        print(f"run {r}: C |d| {disp:.3f} m  V {V:.4f} m/s  P {P:6.1f} W  f {row['f']:10.1f}{mj}", flush=True)
+        print(f"run {r}: C |d| {disp:.3f} m  V {V:.4f} m/s  P {P:6.1f} W  f {row['f']:10.1f}  last 1 s: joints "
+              f"<= {row['last_second_max_joint_deg']:.2f} deg, spin about the body axis "
+              f"{row['last_second_axial_spin_rad_s']:+.2f} rad/s{mj}", flush=True)
     if a.out:
         a.out.write_text(json.dumps({"params": str(a.params), "label": a.label, "floor": "hard",
                                      "feedback": not a.no_feedback, "duration": a.duration,

@@ -107,10 +107,10 @@ def run_targets_c(cfg: ModelConfig, targets, **extent):
 
 
 def cpg_rollout_c(cfg: ModelConfig, m: mujoco.MjModel, layout: Layout, params, key, cpg_cfg,
-                  n_settle: int, n_steps: int, feedback: bool = True):
+                  n_settle: int, n_steps: int, feedback: bool = True, on_step=None):
     """The rollout of `rollout.Rollout.single` in plain MuJoCo: same settle, sensors, CPG
     equations (`cpg.py` run on numpy, float64), servo and power. Returns (com per step, applied
-    torque per step, com after settling)."""
+    torque per step, com after settling); `on_step(d)`, if given, sees the data after each step."""
     import jax
 
     from snake_mjx import cpg
@@ -131,4 +131,6 @@ def cpg_rollout_c(cfg: ModelConfig, m: mujoco.MjModel, layout: Layout, params, k
         servo_step_c(cfg, layout, m, d, cpg.joint_targets(state))
         coms.append(d.xipos[layout.link_body].T @ mass / mass.sum())
         torques.append(-d.qfrc_constraint[layout.servo_ref_dof])
+        if on_step is not None:
+            on_step(d)
     return np.array(coms), np.array(torques), com0
