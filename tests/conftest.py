@@ -1,8 +1,16 @@
 """Shared, compiled-once fixtures. Everything here runs on CPU and small but real models."""
 
-import snake_mjx  # noqa: F401  (sets XLA_FLAGS before jax is imported)
+import os
+from pathlib import Path
 
-import copy
+# XLA's persistent compilation cache, in this checkout (a fresh clone starts cold): both xdist
+# workers and every jit object of the same program share one compile. Set before jax starts.
+os.environ.setdefault("JAX_COMPILATION_CACHE_DIR",
+                      str(Path(__file__).resolve().parents[1] / ".pytest_cache" / "jax"))
+
+import snake_mjx  # noqa: E402, F401  (sets XLA_FLAGS before jax is imported)
+
+import copy  # noqa: E402
 
 import numpy as np
 import pytest
