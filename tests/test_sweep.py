@@ -17,6 +17,7 @@ from snake_mjx.sim import Simulator
 from snake_mjx.sweep import Floor, SweepEvaluator, floor_params_of, group_cfg, main, parse_moduli
 
 SHORT = ObjectiveConfig(duration=0.1, settle_time=0.2)
+SOFT_SHORT = ObjectiveConfig(duration=0.06, settle_time=0.1)  # 80 soft steps: CI time
 TABLE1_SOFT = "experiments/params/table1_soft.json"
 
 
@@ -32,7 +33,7 @@ def test_parse_moduli():
 
 
 def test_soft_sweep_applies_each_members_floor_and_never_recompiles():
-    cfg = group_cfg(SearchConfig(objective=SHORT), "soft")
+    cfg = group_cfg(SearchConfig(objective=SOFT_SHORT), "soft")
     ev = SweepEvaluator(cfg)
     params = load_params(TABLE1_SOFT)
     swept = ev(params, floor_params_of(cfg, [Floor("soft", 3e3, 1.0), Floor("soft", 3e4, 1.0)]),
