@@ -54,6 +54,7 @@ def main(argv=None) -> int:
     import jax
 
     from snake_mjx.config import CPGConfig, FloorConfig, ModelConfig, ObjectiveConfig
+    from snake_mjx.objective import power, score
     from snake_mjx.reference import cpg_rollout_c
     from snake_mjx.sim import Simulator
 
@@ -70,22 +71,19 @@ def main(argv=None) -> int:
     last_s = int(round(1.0 / dt))
     for r, key in enumerate(keys):
         t0 = time.perf_counter()
-        late = []  # over the last second: |joint angle| max, the middle link's spin about its axis
+        per_step = []  # |joint angle| max and the middle link's spin about its own axis
 
-        def observe(d, late=late):
-            if len(late) < n_steps - last_s:
-                late.append(None)
-                return
+        def observe(d, per_step=per_step):
             axis = d.xmat[middle].reshape(3, 3)[:, 0]
-            late.append((np.abs(d.qpos[lay.joint_qpos]).max(), float(d.cvel[middle][:3] @ axis)))
+            per_step.append((np.abs(d.qpos[lay.joint_qpos]).max(), float(d.cvel[middle][:3] @ axis)))
 
         com, tau, com0 = cpg_rollout_c(cfg, sim.mj_model, lay, params, key, CPGConfig(),
                                        n_settle, n_steps, feedback=not a.no_feedback, on_step=observe)
-        late = np.array([x for x in late if x is not None])
-        disp = float(np.linalg.norm(com[-1, :2] - com0[:2]))
-        P = float(np.sum(np.abs(obj.supply_voltage * obj.current_per_torque * tau)) * dt / obj.duration)
-        V = disp / obj.duration
-        row = {"run": r, "displacement": disp, "V": V, "P": P, "f": obj.A / V + obj.B * P if V > 0 else float("inf"),
+        late = np.array(per_step[-last_s:])
+        work = np.sum(np.asarray(power(tau, obj))) * dt
+        s = score(com0, com[-1], work, False, obj)  # Eqs. 4-8, as the rollout scores it
+        disp, V, P, f = (float(x) for x in (s.displacement, s.V, s.P, s.f))
+        row = {"run": r, "displacement": disp, "V": V, "P": P, "f": f,
                "last_second_max_joint_deg": float(np.degrees(late[:, 0].max())),
                "last_second_axial_spin_rad_s": float(late[:, 1].mean()),
                "seconds": time.perf_counter() - t0}
@@ -93,7 +91,7 @@ def main(argv=None) -> int:
             row["mjx"] = {k: float(ref[r][k]) for k in ("displacement", "V", "P", "f")}
         runs.append(row)
         mj = f"   MJX |d| {row['mjx']['displacement']:.3f} m  P {row['mjx']['P']:6.1f} W" if "mjx" in row else ""
-        print(f"run {r}: C |d| {disp:.3f} m  V {V:.4f} m/s  P {P:6.1f} W  f {row['f']:10.1f}  last 1 s: joints "
+        print(f"run {r}: C |d| {disp:.3f} m  V {V:.4f} m/s  P {P:6.1f} W  f {f:10.1f}  last 1 s: joints "
               f"<= {row['last_second_max_joint_deg']:.2f} deg, spin about the body axis "
               f"{row['last_second_axial_spin_rad_s']:+.2f} rad/s{mj}", flush=True)
     if a.out:
