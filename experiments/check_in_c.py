@@ -29,6 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
+from snake_mjx.config import FloorConfig
 from snake_mjx.params import load_params
 
 RESULTS = Path(__file__).resolve().parent / "results"
@@ -49,23 +50,29 @@ def main(argv=None) -> int:
     p.add_argument("--no-feedback", action="store_true")
     p.add_argument("--duration", type=float, default=5.0)
     p.add_argument("--runs", type=int, default=5)
+    p.add_argument("--condim", type=int, choices=(3, 4, 6), default=3,
+                   help="FloorConfig.condim of the floor contacts: 4 adds torsional, 6 also rolling "
+                        "friction (validation.csv's MJX rows ran with 3)")
+    p.add_argument("--rolling-friction", type=float, default=FloorConfig.rolling_friction,
+                   help="FloorConfig.rolling_friction in m, used with --condim 6")
     p.add_argument("--out", type=Path)
     a = p.parse_args(argv)
     import jax
 
-    from snake_mjx.config import CPGConfig, FloorConfig, ModelConfig, ObjectiveConfig
+    from snake_mjx.config import CPGConfig, ModelConfig, ObjectiveConfig
     from snake_mjx.objective import power, score
     from snake_mjx.reference import cpg_rollout_c
     from snake_mjx.sim import Simulator
 
-    cfg = ModelConfig(floor=FloorConfig(kind="hard"))
+    cfg = ModelConfig(floor=FloorConfig(kind="hard", condim=a.condim, rolling_friction=a.rolling_friction))
     obj = ObjectiveConfig(duration=a.duration)
     sim = Simulator(cfg)
+    contacts = {k: getattr(cfg.floor, k) for k in ("condim", "torsional_friction", "rolling_friction")}
     dt = cfg.sim.timestep
     n_steps, n_settle = int(round(obj.duration / dt)), int(round(obj.settle_time / dt))
     params = load_params(a.params)
     keys = jax.random.split(jax.random.PRNGKey(2023), a.runs)  # validate.py's keys
-    ref = mjx_rows(a.label, "hard") if a.label else {}
+    ref = mjx_rows(a.label, "hard") if a.label and a.condim == 3 else {}  # MJX ran condim 3
     runs = []
     lay, middle = sim.layout, sim.layout.link_body[sim.layout.n_links // 2]
     last_s = int(round(1.0 / dt))
@@ -96,7 +103,7 @@ def main(argv=None) -> int:
               f"{row['last_second_axial_spin_rad_s']:+.2f} rad/s{mj}", flush=True)
     if a.out:
         a.out.write_text(json.dumps({"params": str(a.params), "label": a.label, "floor": "hard",
-                                     "feedback": not a.no_feedback, "duration": a.duration,
+                                     "feedback": not a.no_feedback, "duration": a.duration, "contacts": contacts,
                                      "runs": runs}, indent=2) + "\n")
     return 0
 

@@ -93,6 +93,14 @@ class FloorConfig:
     block_mass: float = 8.54e-3  # kg, M in Sec. 2.2.
     sphere_diameter: float = 0.02  # m, Sec. 2.2 (Figure 4).
     friction: float = 1.0  # Sec. 2.2.
+    # Contact dimensionality of every robot-floor pair (MuJoCo's condim). 3, sliding friction
+    # only, is what the paper's engine (ODE) does by default. 4 adds torsional friction, 6 also
+    # rolling friction, with the two coefficients below (m; MuJoCo's defaults). Our addition: with
+    # condim 3 a straight body rolls about its own axis on the hard floor without losing energy,
+    # which a search exploits (docs/results.md, claim 1); condim 6 makes rolling cost.
+    condim: int = 3
+    torsional_friction: float = 0.005  # m; used when condim >= 4
+    rolling_friction: float = 1.0e-4  # m; used when condim == 6
     # --- near-robot block pool (our choice; DESIGN.md "Soft floor") ---
     # Candidate cells per link: a window x window square of world cells around the link centre.
     # 9 cells (18 cm) covers every cell within R + r + margin of a 9 cm link at any yaw.
@@ -112,6 +120,11 @@ class FloorConfig:
                 raise ValueError(f"floor {name} must be positive, got {getattr(self, name)}")
         if self.friction < 0:
             raise ValueError(f"floor friction must be >= 0, got {self.friction}")
+        if self.condim not in (3, 4, 6):
+            raise ValueError(f"floor condim must be 3, 4 or 6, got {self.condim}")
+        for name in ("torsional_friction", "rolling_friction"):
+            if getattr(self, name) < 0:
+                raise ValueError(f"floor {name} must be >= 0, got {getattr(self, name)}")
 
     @property
     def cell_size(self) -> float:

@@ -178,13 +178,14 @@ def ground_xml(cfg: ModelConfig) -> str:
 
 def pair_friction(cfg: ModelConfig) -> str:
     fr = max(cfg.robot.friction, cfg.floor.friction)  # MuJoCo combines geom frictions by max
-    return _fmt([fr, fr, 0.005, 0.0001, 0.0001])
+    floor = cfg.floor
+    return _fmt([fr, fr, floor.torsional_friction, floor.rolling_friction, floor.rolling_friction])
 
 
 def build_mjcf(cfg: ModelConfig) -> str:
     """MJCF text for the robot on `cfg.floor.kind` (near-robot block pool on the soft floor)."""
     floor, n = cfg.floor, cfg.robot.n_links
-    friction = pair_friction(cfg)
+    friction, condim = pair_friction(cfg), cfg.floor.condim
     out = ['<mujoco model="snake_mjx">', *options_xml(cfg)]
     out.append('  <default><geom contype="0" conaffinity="0"/></default>')
     out.append("  <worldbody>")
@@ -208,18 +209,18 @@ def build_mjcf(cfg: ModelConfig) -> str:
     if floor.kind == "hard":
         for i in range(n):
             out.append(
-                f'    <pair geom1="floor" geom2="capsule_{i}" condim="3" friction="{friction}"/>'
+                f'    <pair geom1="floor" geom2="capsule_{i}" condim="{condim}" friction="{friction}"/>'
             )
     else:
         for i in range(n):
             for s in range(floor.slots_per_link):
                 out.append(
-                    f'    <pair geom1="sphere_{i}_{s}" geom2="capsule_{i}" condim="3" '
+                    f'    <pair geom1="sphere_{i}_{s}" geom2="capsule_{i}" condim="{condim}" '
                     f'friction="{friction}"/>'
                 )
         for i in range(n):  # after the block pairs, whose order the pool relies on
             out.append(
-                f'    <pair geom1="ground" geom2="capsule_{i}" condim="3" friction="{friction}"/>'
+                f'    <pair geom1="ground" geom2="capsule_{i}" condim="{condim}" friction="{friction}"/>'
             )
     out.append("  </contact>")
     out.append("</mujoco>")

@@ -32,7 +32,8 @@ def build_reference_mjcf(
     # robot: contype 1; blocks: conaffinity 1; so robot-block collide, block-block and robot-robot
     # do not (as in the MJX model, which has no self-collision).
     out.append(
-        f'  <default><geom contype="0" conaffinity="1" condim="3" friction="{fr} 0.005 0.0001"/></default>'
+        f'  <default><geom contype="0" conaffinity="1" condim="{cfg.floor.condim}" '
+        f'friction="{fr} {cfg.floor.torsional_friction} {cfg.floor.rolling_friction}"/></default>'
     )
     out.append("  <worldbody>")
     out.append(ground_xml(cfg))  # conaffinity 1 (default): it stops the robot, not the blocks

@@ -28,8 +28,12 @@ def contact_forces_world(m: mjx.Model, d: mjx.Data) -> jax.Array:
         return jnp.zeros((0, 3))
     efc_force = d._impl.efc_force
     if m.opt.cone == mjx.ConeType.PYRAMIDAL:
-        # condim 3 pyramid: 4 rows (2 per tangent direction); see mjx support._decode_pyramid.
-        p = efc_force[addr[:, None] + np.arange(4)[None]]
+        # a condim-n pyramid has 2 (n - 1) rows, two per friction direction (sliding 1, 2,
+        # then torsional and rolling); each row pushes along the normal, so the normal force is
+        # their sum and the sliding forces are differences (mjx support._decode_pyramid).
+        rows = 2 * (np.asarray(contact.dim) - 1)
+        k = np.arange(rows.max())
+        p = jnp.where(k[None] < rows[:, None], efc_force[addr[:, None] + np.minimum(k, rows[:, None] - 1)], 0.0)
         mu = contact.friction[:, :2]
         local = jnp.stack(
             [p.sum(-1), (p[:, 0] - p[:, 1]) * mu[:, 0], (p[:, 2] - p[:, 3]) * mu[:, 1]], -1
