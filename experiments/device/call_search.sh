@@ -1,5 +1,9 @@
-# One device call of GA search only (session 5): `bash experiments/device/call_search.sh FLOOR [UNTIL_S]`.
+# A device call of one floor's GA search, then optionally the Figure 14 validation matrix:
+#   bash experiments/device/call_search.sh FLOOR [UNTIL_S [VALIDATE_UNTIL_S VALIDATE_S]]
 # Runs experiments/search_floor.sh FLOOR (3 seeds, one batch) until UNTIL_S s after the call
-# started, then SIGTERM checkpoints it; carry experiments/runs/FLOOR to continue a previous call's.
+# started, then SIGTERM checkpoints it (carry experiments/runs/FLOOR to continue a previous
+# call's); with VALIDATE_UNTIL_S, validate.py on both floors at VALIDATE_S s until then.
 source experiments/device/setup.sh
 search "$1" "${2:-570}"
+[ -n "${3:-}" ] && validation "$3" "${4:-5}"
+true
