@@ -27,6 +27,7 @@ import dataclasses
 import io
 import json
 import sys
+import time
 from pathlib import Path
 from typing import NamedTuple, Optional
 
@@ -142,11 +143,17 @@ def row_of(fl: Floor) -> dict:
     return {"kind": fl.kind, "E": fl.E if fl.E is not None else "", "friction": fl.friction}
 
 
-def evaluate_rows(cfg: SearchConfig, floors: list[Floor], params, runs: int, seed: int) -> list[dict]:
+def evaluate_rows(cfg: SearchConfig, floors: list[Floor], params, runs: int, seed: int,
+                  log=lambda msg: print(msg, flush=True)) -> list[dict]:
     """One row per floor (mean and std over runs that did not diverge)."""
     rows = []
     for gcfg, group in groups(cfg, floors):
+        # one device call per floor kind, compile included: say what it is and how long it took
+        log(f"{group[0].kind}: {len(group)} floor(s) x {runs} run(s) of {gcfg.objective.duration:g} s "
+            f"in one batch (compiles first) ...")
+        t0 = time.perf_counter()
         score = SweepEvaluator(gcfg)(params, floor_params_of(gcfg, group), runs, seed)
+        log(f"{group[0].kind}: done in {time.perf_counter() - t0:.0f} s")
         for i, fl in enumerate(group):
             ok = ~np.asarray(score.diverged[i])
             row = row_of(fl)
