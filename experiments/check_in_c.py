@@ -43,6 +43,30 @@ def mjx_rows(label: str, floor: str = "hard") -> dict[int, dict]:
         return {int(r["run"]): r for r in csv.DictReader(f) if r["params"] == label and r["floor"] == floor}
 
 
+def top_view(links: np.ndarray, dt: float, path: Path, title: str) -> None:
+    """Links (T, n, 3) seen from above every second, coloured by time (as Figures 12-13)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6, 5), dpi=110)
+    every = int(round(1.0 / dt))
+    idx = np.arange(0, len(links), every)
+    for j, t in enumerate(idx):
+        ax.plot(links[t, :, 0], links[t, :, 1], "-o", ms=2, lw=1.2, color=plt.cm.viridis(j / max(1, len(idx) - 1)))
+    com = links.mean(1)
+    ax.plot(com[:, 0], com[:, 1], "k-", lw=0.7)
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.grid(True, alpha=0.3)
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.set_title(title, fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--params", type=Path, required=True)
@@ -56,6 +80,7 @@ def main(argv=None) -> int:
     p.add_argument("--rolling-friction", type=float, default=FloorConfig.rolling_friction,
                    help="FloorConfig.rolling_friction in m, used with --condim 6")
     p.add_argument("--out", type=Path)
+    p.add_argument("--top-view", type=Path, help="PNG: run 0's links seen from above every second")
     a = p.parse_args(argv)
     import jax
 
@@ -78,29 +103,40 @@ def main(argv=None) -> int:
     last_s = int(round(1.0 / dt))
     for r, key in enumerate(keys):
         t0 = time.perf_counter()
-        per_step = []  # |joint angle| max and the middle link's spin about its own axis
+        per_step, links = [], []  # |joint angle| max, the middle link's spin about its own axis
 
-        def observe(d, per_step=per_step):
+        def observe(d, per_step=per_step, links=links):
             axis = d.xmat[middle].reshape(3, 3)[:, 0]
             per_step.append((np.abs(d.qpos[lay.joint_qpos]).max(), float(d.cvel[middle][:3] @ axis)))
+            if len(per_step) % 25 == 0:  # link positions every 50 ms
+                links.append(d.xipos[lay.link_body].copy())
 
         com, tau, com0 = cpg_rollout_c(cfg, sim.mj_model, lay, params, key, CPGConfig(),
                                        n_settle, n_steps, feedback=not a.no_feedback, on_step=observe)
-        late = np.array(per_step[-last_s:])
+        late, links = np.array(per_step[-last_s:]), np.array(links)
+        # direction of travel against the body's mean axis (tail -> head, averaged over the run):
+        # ~0 deg crawls along the body (undulation), towards 90 deg sideways (sidewinding, rolling)
+        travel, body = com[-1, :2] - com0[:2], (links[:, 0, :2] - links[:, -1, :2]).mean(0)
+        cosine = abs(travel @ body) / (np.linalg.norm(travel) * np.linalg.norm(body) + 1e-12)
         work = np.sum(np.asarray(power(tau, obj))) * dt
         s = score(com0, com[-1], work, False, obj)  # Eqs. 4-8, as the rollout scores it
         disp, V, P, f = (float(x) for x in (s.displacement, s.V, s.P, s.f))
         row = {"run": r, "displacement": disp, "V": V, "P": P, "f": f,
                "last_second_max_joint_deg": float(np.degrees(late[:, 0].max())),
                "last_second_axial_spin_rad_s": float(late[:, 1].mean()),
+               "travel_to_body_axis_deg": float(np.degrees(np.arccos(min(cosine, 1.0)))),
                "seconds": time.perf_counter() - t0}
         if r in ref:
             row["mjx"] = {k: float(ref[r][k]) for k in ("displacement", "V", "P", "f")}
         runs.append(row)
+        if r == 0 and a.top_view:
+            top_view(links, 0.05, a.top_view, f"{a.label or a.params} in plain MuJoCo, run 0 "
+                     f"(condim {a.condim}): {disp:.2f} m in {a.duration:g} s")
         mj = f"   MJX |d| {row['mjx']['displacement']:.3f} m  P {row['mjx']['P']:6.1f} W" if "mjx" in row else ""
         print(f"run {r}: C |d| {disp:.3f} m  V {V:.4f} m/s  P {P:6.1f} W  f {f:10.1f}  last 1 s: joints "
               f"<= {row['last_second_max_joint_deg']:.2f} deg, spin about the body axis "
-              f"{row['last_second_axial_spin_rad_s']:+.2f} rad/s{mj}", flush=True)
+              f"{row['last_second_axial_spin_rad_s']:+.2f} rad/s; travel at {row['travel_to_body_axis_deg']:.0f} deg "
+              f"to the body axis{mj}", flush=True)
     if a.out:
         a.out.write_text(json.dumps({"params": str(a.params), "label": a.label, "floor": "hard",
                                      "feedback": not a.no_feedback, "duration": a.duration, "contacts": contacts,

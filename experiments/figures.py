@@ -49,17 +49,18 @@ def fig11(results: Path, figures: Path) -> Path:
     """Best f over generations per floor: mean over seeds, band = min..max over seeds."""
     plt = _plt()
     fig, ax = plt.subplots(figsize=(6, 4), dpi=120)
-    for i, floor in enumerate(("soft", "hard")):
+    searches = (("soft", "soft floor"), ("hard", "hard floor"), ("hard_rolling", "hard floor, rolling friction"))
+    for i, (floor, what) in enumerate(searches):
         hs = histories(results / f"search_{floor}")
         if not hs:
             continue
         n = min(len(h) for h in hs.values())
         best = np.stack([np.minimum.accumulate(h[:n, 1]) for h in hs.values()])  # best so far
         gen = np.arange(1, n + 1)
-        ax.plot(gen, best.mean(0), color=f"C{i}", label=f"{floor} floor: best so far, mean of {len(hs)} seeds")
+        ax.plot(gen, best.mean(0), color=f"C{i}", label=f"{what}: best so far, mean of {len(hs)} seeds")
         ax.fill_between(gen, best.min(0), best.max(0), color=f"C{i}", alpha=0.2)
         mean_f = np.stack([h[:n, 2] for h in hs.values()])
-        ax.plot(gen, mean_f.mean(0), color=f"C{i}", ls=":", lw=1, label=f"{floor} floor: population mean f")
+        ax.plot(gen, mean_f.mean(0), color=f"C{i}", ls=":", lw=1, label=f"{what}: population mean f")
     ax.set_yscale("log")
     ax.set_xlabel("generation")
     ax.set_ylabel("f = A/V + B P")
@@ -198,6 +199,38 @@ def validation_md(stats: dict, names: list[str]) -> str:
             f"with |d| > {MOVED_M} m in T.")
 
 
+# The paper's claims 2 and 3 as comparisons of f (section 5.3): (claim, floor, the condition the
+# paper says scores the smaller f, the one it is compared with).
+CLAIMS = [(2, floor, mine, other) for floor, mine, other in (
+    ("soft", "alpha", "beta"), ("hard", "beta", "alpha"),
+    ("soft", "paper alpha", "paper beta"), ("hard", "paper beta", "paper alpha"))] + [
+    (3, floor, name, name + "'") for name in ("alpha", "beta", "paper alpha", "paper beta") for floor in ("soft", "hard")]
+
+
+def claims_md(stats: dict) -> str:
+    """Each comparison of claims 2 and 3 with both tests: Welch's t on f (what a bar chart with
+    error bars suggests) and Mann-Whitney U (ranks: not swayed by one run standing still with
+    f = A/V in the millions). Two-sided p, n runs against n."""
+    from scipy import stats as st
+
+    head = ("| claim | floor | should be smaller | f (mean ± sd; median) | compared with | f (mean ± sd; median) "
+            "| smaller mean | smaller median | Welch p | Mann-Whitney p |\n"
+            "| ---: | --- | --- | ---: | --- | ---: | :---: | :---: | ---: | ---: |\n")
+    lines = []
+    for claim, floor, mine, other in CLAIMS:
+        a, b = stats.get((mine, floor)), stats.get((other, floor))
+        if not a or not b:
+            continue
+        fa, fb = a["runs"]["f"], b["runs"]["f"]
+        welch = st.ttest_ind(fa, fb, equal_var=False).pvalue
+        mw = st.mannwhitneyu(fa, fb, alternative="two-sided").pvalue
+        cell = lambda s: "{:.4g} ± {:.3g}; {:.4g}".format(*s["f"], s["median_f"])  # noqa: E731
+        yes = lambda c: "yes" if c else "**no**"  # noqa: E731
+        lines.append(f"| {claim} | {floor} | {mine} | {cell(a)} | {other} | {cell(b)} | {yes(a['f'][0] < b['f'][0])} "
+                     f"| {yes(a['median_f'] < b['median_f'])} | {welch:.2g} | {mw:.2g} |")
+    return head + "\n".join(lines)
+
+
 def fill(doc: Path, blocks: dict[str, str]) -> None:
     """Replace each generated block of `doc` (markers must exist; a missing one is an error)."""
     text = doc.read_text()
@@ -232,6 +265,7 @@ def main(argv=None) -> int:
         written.append(fig14(stats, paper, a.figures / "fig14_validation_paper.png",
                              f"Figure 14 with the paper's Table 1 parameters in our simulator ({how})"))
         blocks["validation"] = validation_md(stats, ours + paper + ["before search"])
+        blocks["claims"] = claims_md(stats)
     t = fig12_13(a.results, a.figures)
     if t:
         written.append(t)

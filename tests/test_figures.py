@@ -66,6 +66,7 @@ def test_figures_regenerate_from_results_alone(tmp_path):
     soft_best = min((bests[("soft", s)] for s in (0, 1)), key=lambda r: r["f"])
     assert f"{soft_best['W_t-p']:.4f}" in text  # Table 1 holds the best soft seed's value
     assert "| alpha' |" in text and "| paper beta |" in text
+    assert "| 3 | hard | paper beta | " in text  # the claims table, one row per comparison
     # running it again gives the same page (blocks are replaced, not appended)
     assert load_figures().main(["--results", str(results), "--figures", str(figures), "--doc", str(doc)]) == 0
     assert doc.read_text() == text
