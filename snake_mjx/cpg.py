@@ -83,20 +83,25 @@ def wiring(n_joints: int = 14) -> tuple[np.ndarray, np.ndarray]:
     return conn, fb
 
 
+def has_internal(n_entries: int) -> bool:
+    """Whether a parameter vector of `n_entries` carries the 5 internal parameters (15) or not
+    (10, Eq. 3 alone); any other length is an error. The one place that knows the layout."""
+    if n_entries not in (N_PARAMS, N_PARAMS + len(INTERNAL_NAMES)):
+        raise ValueError(f"a parameter vector has {N_PARAMS} or {N_PARAMS + len(INTERNAL_NAMES)} "
+                         f"entries, got {n_entries}")
+    return n_entries > N_PARAMS
+
+
 def network(params, n_joints: int = 14, cfg: CPGConfig = CPGConfig()) -> Network:
     """The connection and feedback matrices of Figure 6 from the 10 parameters of Eq. 3, and the
     internal parameters: from `cfg`, or from 5 more entries (INTERNAL_NAMES order) if given."""
     xp = _xp(params)
     params = xp.asarray(params)
-    n = params.shape[-1]
-    if n == N_PARAMS + len(INTERNAL_NAMES):
+    if has_internal(params.shape[-1]):
         internal = Internal(*(params[N_PARAMS + i] for i in range(len(INTERNAL_NAMES))))
         params = params[:N_PARAMS]
-    elif n == N_PARAMS:
-        internal = Internal(*(xp.asarray(getattr(cfg, k), params.dtype) for k in INTERNAL_NAMES))
     else:
-        raise ValueError(f"a parameter vector has {N_PARAMS} or {N_PARAMS + len(INTERNAL_NAMES)} "
-                         f"entries, got {n}")
+        internal = Internal(*(xp.asarray(getattr(cfg, k), params.dtype) for k in INTERNAL_NAMES))
     conn, fb = wiring(n_joints)
     return Network(xp.tensordot(params, conn.astype(params.dtype), 1),
                    xp.tensordot(params, fb.astype(params.dtype), 1), internal)

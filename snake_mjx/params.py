@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from snake_mjx.cpg import INTERNAL_NAMES, PARAM_NAMES
+from snake_mjx.cpg import INTERNAL_NAMES, PARAM_NAMES, has_internal
 
 
 # What a search's best.json holds beside the parameters (search.best_record): such a file can be
@@ -62,15 +62,12 @@ def with_internal(vec, cpg_cfg) -> np.ndarray:
     appended, which gives the identical network (cpg.network); a (15,) one is returned as it is.
     Lets sets with and without searched internal genes share one batch."""
     vec = np.asarray(vec, np.float32)
-    if vec.shape[-1] == len(PARAM_NAMES):
-        return np.concatenate([vec, np.array([getattr(cpg_cfg, k) for k in INTERNAL_NAMES], np.float32)])
-    if vec.shape[-1] != len(PARAM_NAMES) + len(INTERNAL_NAMES):
-        raise ValueError(f"a parameter vector has 10 or 15 entries, got {vec.shape[-1]}")
-    return vec
+    if has_internal(vec.shape[-1]):
+        return vec
+    return np.concatenate([vec, np.array([getattr(cpg_cfg, k) for k in INTERNAL_NAMES], np.float32)])
 
 
 def params_to_dict(vec) -> dict:
     vec = np.asarray(vec, np.float64)
-    if vec.shape[-1] not in (len(PARAM_NAMES), len(PARAM_NAMES) + len(INTERNAL_NAMES)):
-        raise ValueError(f"a parameter vector has 10 or 15 entries, got {vec.shape[-1]}")
+    has_internal(vec.shape[-1])  # raises on a bad length
     return {k: float(v) for k, v in zip(PARAM_NAMES + INTERNAL_NAMES, vec)}
