@@ -33,6 +33,7 @@ from snake_mjx.config import FloorConfig
 from snake_mjx.params import load_params
 
 RESULTS = Path(__file__).resolve().parent / "results"
+LINKS_EVERY = 25  # steps between the link positions kept for the travel angle and --top-view
 
 
 def mjx_rows(label: str, floor: str = "hard") -> dict[int, dict]:
@@ -41,30 +42,6 @@ def mjx_rows(label: str, floor: str = "hard") -> dict[int, dict]:
         return {}
     with open(path) as f:
         return {int(r["run"]): r for r in csv.DictReader(f) if r["params"] == label and r["floor"] == floor}
-
-
-def top_view(links: np.ndarray, dt: float, path: Path, title: str) -> None:
-    """Links (T, n, 3) seen from above every second, coloured by time (as Figures 12-13)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(figsize=(6, 5), dpi=110)
-    every = int(round(1.0 / dt))
-    idx = np.arange(0, len(links), every)
-    for j, t in enumerate(idx):
-        ax.plot(links[t, :, 0], links[t, :, 1], "-o", ms=2, lw=1.2, color=plt.cm.viridis(j / max(1, len(idx) - 1)))
-    com = links.mean(1)
-    ax.plot(com[:, 0], com[:, 1], "k-", lw=0.7)
-    ax.set_aspect("equal", adjustable="datalim")
-    ax.grid(True, alpha=0.3)
-    ax.set_xlabel("x (m)")
-    ax.set_ylabel("y (m)")
-    ax.set_title(title, fontsize=9)
-    fig.tight_layout()
-    fig.savefig(path)
-    plt.close(fig)
 
 
 def main(argv=None) -> int:
@@ -84,6 +61,7 @@ def main(argv=None) -> int:
     a = p.parse_args(argv)
     import jax
 
+    from snake_mjx import plots
     from snake_mjx.config import CPGConfig, ModelConfig, ObjectiveConfig
     from snake_mjx.objective import power, score
     from snake_mjx.reference import cpg_rollout_c
@@ -108,7 +86,7 @@ def main(argv=None) -> int:
         def observe(d, per_step=per_step, links=links):
             axis = d.xmat[middle].reshape(3, 3)[:, 0]
             per_step.append((np.abs(d.qpos[lay.joint_qpos]).max(), float(d.cvel[middle][:3] @ axis)))
-            if len(per_step) % 25 == 0:  # link positions every 50 ms
+            if len(per_step) % LINKS_EVERY == 0:
                 links.append(d.xipos[lay.link_body].copy())
 
         com, tau, com0 = cpg_rollout_c(cfg, sim.mj_model, lay, params, key, CPGConfig(),
@@ -130,8 +108,8 @@ def main(argv=None) -> int:
             row["mjx"] = {k: float(ref[r][k]) for k in ("displacement", "V", "P", "f")}
         runs.append(row)
         if r == 0 and a.top_view:
-            top_view(links, 0.05, a.top_view, f"{a.label or a.params} in plain MuJoCo, run 0 "
-                     f"(condim {a.condim}): {disp:.2f} m in {a.duration:g} s")
+            plots.top_view(links, LINKS_EVERY * dt, a.top_view, f"{a.label or a.params} in plain MuJoCo, "
+                           f"run 0 (condim {a.condim}): {disp:.2f} m in {a.duration:g} s")
         mj = f"   MJX |d| {row['mjx']['displacement']:.3f} m  P {row['mjx']['P']:6.1f} W" if "mjx" in row else ""
         print(f"run {r}: C |d| {disp:.3f} m  V {V:.4f} m/s  P {P:6.1f} W  f {f:10.1f}  last 1 s: joints "
               f"<= {row['last_second_max_joint_deg']:.2f} deg, spin about the body axis "
