@@ -6,12 +6,16 @@ population, so changing E or friction never recompiles. The hard floor is a diff
 plane, no blocks): named `hard` in --E, it runs as a second program.
 
   --mode evaluate --params FILE.json   f, V, P of fixed parameters on every floor (--runs each)
+  --mode evaluate --params sweep.csv   each floor with its own row of a search sweep's sweep.csv
+                                       (its optimum re-scored on fresh starts)
   --mode search                        an independent GA per floor, all advancing together, with
                                        the outputs and checkpoint resume of snake_mjx.search
 
 Outputs in --out: sweep.csv (one row per floor: E, friction, f, V, P, and in search mode the
-best parameters), sweep_fVP.png (f, V, P against E, log axis), sweep_params.png (search mode:
+best parameters and the generations run), sweep_fVP.png (f, V, P against E, log axis), sweep_params.png (search mode:
 each best parameter against E), and per floor the files of snake_mjx.search (search mode).
+A search stopped by SIGTERM or Ctrl-C checkpoints and still writes sweep.csv with the best so far
+(the hard floors run first, being cheap); re-running the same command continues it.
 
     python -m snake_mjx.sweep --E 1e3:1e5:8,hard --mode evaluate --params experiments/params/table1_soft.json
     python -m snake_mjx.sweep --E 1e3:1e5:8 --friction 0.5,1.0 --mode search --generations 30
@@ -97,7 +101,8 @@ def floor_params_of(cfg: SearchConfig, floors: list[Floor]):
 
 
 class SweepEvaluator:
-    """f, V, P of one parameter vector on F floors x `runs` perturbed starts, one jitted call.
+    """f, V, P of one parameter vector (P,), or one per floor (F, P), on F floors x `runs`
+    perturbed starts, one jitted call.
 
     `self.jitted` is compiled once per (F, runs); the floor numbers are arguments, so a new set
     of E or friction values reuses it (`self.jitted._cache_size()` stays 1).
@@ -117,7 +122,10 @@ class SweepEvaluator:
             F, R = floors.spring_constant.shape[0], keys.shape[0]
             flat_floor = jax.tree.map(lambda x: jnp.repeat(x, R), floors)
             flat_keys = jnp.tile(keys, (F, 1))
-            flat_params = jnp.broadcast_to(params, (F * R, params.shape[-1]))
+            if params.ndim == 2:  # one vector per floor
+                flat_params = jnp.repeat(params, R, axis=0)
+            else:
+                flat_params = jnp.broadcast_to(params, (F * R, params.shape[-1]))
             s = ro.population(flat_params, flat_keys, flat_floor, feedback=cfg.run.feedback)
             return jax.tree.map(lambda x: x.reshape(F, R, *x.shape[1:]), s)
 
@@ -139,20 +147,54 @@ def groups(cfg: SearchConfig, floors: list[Floor]):
             yield group_cfg(cfg, kind), group
 
 
+def _log(msg: str) -> None:
+    print(msg, flush=True)
+
+
 def row_of(fl: Floor) -> dict:
     return {"kind": fl.kind, "E": fl.E if fl.E is not None else "", "friction": fl.friction}
 
 
+def per_floor_params(path: Path, floors: list[Floor]) -> np.ndarray:
+    """(F, P) parameters of each floor from a search sweep's sweep.csv, in the order of `floors`:
+    so that `--mode evaluate` re-scores each floor's optimum on fresh perturbed starts (the search's
+    best f is the luckiest single draw of many, biased low)."""
+    from snake_mjx.cpg import INTERNAL_NAMES, PARAM_NAMES
+
+    try:
+        table = list(csv.DictReader(Path(path).open()))
+    except FileNotFoundError:
+        raise ConfigError(f"no such sweep file: {path}") from None
+    if not table or not set(PARAM_NAMES) <= set(table[0]):
+        raise ConfigError(f"{path} holds no parameters per floor: a search sweep's sweep.csv is needed")
+    names = PARAM_NAMES + (INTERNAL_NAMES if set(INTERNAL_NAMES) <= set(table[0]) else ())
+
+    def same(r: dict, fl: Floor) -> bool:
+        E_ok = r["E"] == "" if fl.E is None else (r["E"] != "" and abs(float(r["E"]) / fl.E - 1) < 1e-6)
+        return r["kind"] == fl.kind and E_ok and abs(float(r["friction"]) - fl.friction) < 1e-9
+
+    out = []
+    for fl in floors:
+        match = [r for r in table if same(r, fl)]
+        if not match:
+            raise ConfigError(f"{path} has no row for the floor {fl.name}")
+        out.append([float(match[0][k]) for k in names])
+    return np.asarray(out, np.float32)
+
+
 def evaluate_rows(cfg: SearchConfig, floors: list[Floor], params, runs: int, seed: int,
-                  log=lambda msg: print(msg, flush=True)) -> list[dict]:
-    """One row per floor (mean and std over runs that did not diverge)."""
+                  log=_log) -> list[dict]:
+    """One row per floor (mean and std over runs that did not diverge); `params` is one vector
+    for all floors or one row per floor (`per_floor_params`)."""
+    params = np.asarray(params, np.float32)
     rows = []
     for gcfg, group in groups(cfg, floors):
+        p = params[[floors.index(fl) for fl in group]] if params.ndim == 2 else params
         # one device call per floor kind, compile included: say what it is and how long it took
         log(f"{group[0].kind}: {len(group)} floor(s) x {runs} run(s) of {gcfg.objective.duration:g} s "
             f"in one batch (compiles first) ...")
         t0 = time.perf_counter()
-        score = SweepEvaluator(gcfg)(params, floor_params_of(gcfg, group), runs, seed)
+        score = SweepEvaluator(gcfg)(p, floor_params_of(gcfg, group), runs, seed)
         log(f"{group[0].kind}: done in {time.perf_counter() - t0:.0f} s")
         for i, fl in enumerate(group):
             ok = ~np.asarray(score.diverged[i])
@@ -166,28 +208,43 @@ def evaluate_rows(cfg: SearchConfig, floors: list[Floor], params, runs: int, see
     return rows
 
 
-def search_rows(cfg: SearchConfig, floors: list[Floor], out: Path, log=print) -> tuple[int, list[dict]]:
+def search_rows(cfg: SearchConfig, floors: list[Floor], out: Path, log=None) -> tuple[int, list[dict]]:
     """An independent GA per floor (same seed, so the same first population on every floor),
-    all floors of one kind in one batch; returns (exit code, rows)."""
+    all floors of one kind in one batch; returns (exit code, rows in the order of `floors`).
+
+    The hard group runs first: it costs seconds a generation against the soft group's tens, so a
+    time-limited sweep finishes it before the soft one is cut. When a group is interrupted
+    (SIGTERM, Ctrl-C) its floors still get rows, from the best so far, and the `generations`
+    column says how far each got; the groups not started get none."""
     import jax
 
     from snake_mjx.engine import rollout_objective
 
-    rows = []
-    for gcfg, group in groups(cfg, floors):
+    log = log or _log
+    found, ran = {}, set()  # floor -> row; kinds started
+    code = 0
+    for gcfg, group in sorted(groups(cfg, floors), key=lambda g: g[1][0].kind != "hard"):
         kind = group[0].kind
         per_run = jax.tree.map(lambda x: x[:, None], floor_params_of(gcfg, group))  # (R, 1)
         names = [f.name for f in group]
         search = Search(gcfg, out / kind, objective=rollout_objective(gcfg, floors=per_run),
                         names=names, seeds=[cfg.run.seed] * len(group), log=log)
         code = search.run()
-        if code:
-            return code, rows
+        ran.add(kind)
         for fl, d in zip(group, run_dirs(out / kind, names)):
+            if not (d / "best.json").exists():  # interrupted before its first generation
+                continue
             best = json.loads((d / "best.json").read_text())
-            rows.append({**row_of(fl), "f_mean": best["f"], "V_mean": best["V"], "P_mean": best["P"], **{
-                             k: v for k, v in best.items() if k not in ("f", "V", "P", "seed", "floor")}})
-    return 0, rows
+            generations = len((d / "history.csv").read_text().splitlines()) - 1
+            found[fl] = {**row_of(fl), "f_mean": best["f"], "V_mean": best["V"], "P_mean": best["P"],
+                         "generations": generations, **{
+                             k: v for k, v in best.items() if k not in ("f", "V", "P", "seed", "floor")}}
+        if code:
+            left = [f.name for f in floors if f.kind not in ran]
+            log(f"sweep interrupted in the {kind} group: its rows hold the best so far"
+                + (f"; not started: {', '.join(left)}" if left else ""))
+            break
+    return code, [found[fl] for fl in floors if fl in found]
 
 
 def rows_csv(rows: list[dict]) -> str:
@@ -206,7 +263,8 @@ def main(argv=None) -> int:
     p.add_argument("--E", required=True, help="Young's moduli: 1e3,3e3,... or LOW:HIGH:N (log), and/or hard")
     p.add_argument("--friction", default="", help="contact frictions, e.g. 0.5,1.0 (default: [floor] friction)")
     p.add_argument("--mode", choices=("evaluate", "search"), required=True)
-    p.add_argument("--params", help="--mode evaluate: JSON file with the 10 keys of Table 1")
+    p.add_argument("--params", help="--mode evaluate: JSON file with the 10 keys of Table 1, or a "
+                                    "search sweep's sweep.csv (each floor its own row)")
     p.add_argument("--out", default="runs/sweep")
     add_config_arguments(p)
     a = p.parse_args(argv)
@@ -238,8 +296,8 @@ def main(argv=None) -> int:
         from snake_mjx.params import ParamsError, load_params
 
         try:
-            params = load_params(a.params)
-        except ParamsError as e:
+            params = per_floor_params(a.params, floors) if a.params.endswith(".csv") else load_params(a.params)
+        except (ParamsError, ConfigError) as e:
             print(f"error: {e}", file=sys.stderr)
             return 2
     out.mkdir(parents=True, exist_ok=True)

@@ -2,19 +2,23 @@
 
 from __future__ import annotations
 
+import csv
 import dataclasses
+import os
+import signal
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from snake_mjx import engine
+from snake_mjx import engine, sweep
 from snake_mjx.config import FloorConfig, GAConfig, ModelConfig, ObjectiveConfig, RunConfig, SearchConfig
 from snake_mjx.params import load_params
 from snake_mjx.rollout import Rollout
 from snake_mjx.sim import Simulator
-from snake_mjx.sweep import Floor, SweepEvaluator, floor_params_of, group_cfg, main, parse_moduli
+from snake_mjx.sweep import (Floor, SweepEvaluator, floor_params_of, group_cfg, main, parse_moduli,
+                             per_floor_params)
 
 SHORT = ObjectiveConfig(duration=0.1, settle_time=0.2)
 SOFT_SHORT = ObjectiveConfig(duration=0.06, settle_time=0.1)  # 80 soft steps: CI time
@@ -63,6 +67,29 @@ def test_hard_sweep_member_equals_a_single_floor_run():
     alone = jax.jit(lambda p, k: ro.single(p, k, feedback=False))(jnp.asarray(params), key)
     assert float(swept.f[1, 0]) == pytest.approx(float(alone.f), rel=1e-4)
     assert float(swept.f[0, 0]) != pytest.approx(float(alone.f), rel=1e-3)  # friction matters
+    # one parameter vector per floor (a search sweep's optima): floor k runs its own vector
+    ev = SweepEvaluator(cfg)
+    floors = floor_params_of(cfg, [Floor("hard", None, 0.4), Floor("hard", None, 1.0)])
+    per_floor = ev(np.stack([params * 0.5, params]), floors, runs=1, seed=0)
+    halved = ev(params * 0.5, floors, runs=1, seed=0)
+    assert float(per_floor.f[0, 0]) == pytest.approx(float(halved.f[0, 0]), rel=1e-5)
+    assert float(per_floor.f[1, 0]) == pytest.approx(float(swept.f[1, 0]), rel=1e-5)
+
+
+def test_per_floor_params_reads_a_search_sweeps_rows_by_floor(tmp_path):
+    from snake_mjx.configfile import ConfigError
+    from snake_mjx.cpg import PARAM_NAMES
+
+    rows = [("soft", "1930.69773", 0.1), ("hard", "", 0.2)]
+    (tmp_path / "sweep.csv").write_text("kind,E,friction,f_mean," + ",".join(PARAM_NAMES) + "\n" + "".join(
+        f"{k},{E},1,700," + ",".join(str(v + i) for i in range(10)) + "\n" for k, E, v in rows))
+    got = per_floor_params(tmp_path / "sweep.csv", [Floor("hard", None, 1.0), Floor("soft", 1930.6977288832495, 1.0)])
+    np.testing.assert_allclose(got[:, 0], [0.2, 0.1])
+    np.testing.assert_allclose(got[1], 0.1 + np.arange(10), rtol=1e-6)
+    with pytest.raises(ConfigError, match="no row for the floor E_5000"):
+        per_floor_params(tmp_path / "sweep.csv", [Floor("soft", 5e3, 1.0)])
+    with pytest.raises(ConfigError, match="hard_mu_0.5"):
+        per_floor_params(tmp_path / "sweep.csv", [Floor("hard", None, 0.5)])
 
 
 def hard_cfg(generations: int, **run) -> SearchConfig:
@@ -90,11 +117,24 @@ def test_robust_objective_is_the_mean_or_max_of_per_floor_f():
     assert float(engine.aggregate_floors(jnp.array([1.0, jnp.nan]), "mean")) == np.inf
 
 
-def test_sweep_search_resumes_exactly(tmp_path, capsys):
+def test_sweep_search_stops_on_sigterm_keeps_rows_and_resumes_exactly(tmp_path, capsys, monkeypatch):
     common = ["--E", "hard", "--friction", "0.5,1.0", "--mode", "search", "--population", "4",
               "--duration", "0.2", "--set", "run.checkpoint_every=1"]
     assert main(common + ["--generations", "2", "--out", str(tmp_path / "straight")]) == 0
-    assert main(common + ["--generations", "1", "--out", str(tmp_path / "split")]) == 0
+
+    # SIGTERM during the first generation (as a device call's time limit sends it): the sweep
+    # checkpoints after that generation and still writes sweep.csv with the best so far
+    def log_then_terminate(msg):
+        print(msg, flush=True)
+        if "gen    1/" in msg:
+            os.kill(os.getpid(), signal.SIGTERM)
+
+    monkeypatch.setattr(sweep, "_log", log_then_terminate)
+    assert main(common + ["--generations", "2", "--out", str(tmp_path / "split")]) == 128 + signal.SIGTERM
+    monkeypatch.undo()
+    partial = list(csv.DictReader((tmp_path / "split" / "sweep.csv").open()))
+    assert [r["friction"] for r in partial] == ["0.5", "1"]
+    assert [r["generations"] for r in partial] == ["1", "1"]
     assert main(common + ["--generations", "2", "--out", str(tmp_path / "split")]) == 0
     assert "resuming" in capsys.readouterr().out
     for name in ("hard/hard_mu_0.5/history.csv", "hard/hard_mu_1/best.json", "sweep.csv"):
