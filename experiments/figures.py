@@ -134,25 +134,19 @@ def fig12_13(results: Path, figures: Path) -> Path | None:
     dt = float(data["dt"])
     panels = [("soft/before search", "soft floor, before the search"), ("soft/alpha", "soft floor, after (alpha)"),
               ("hard/before search", "hard floor, before the search"), ("hard/beta", "hard floor, after (beta)")]
+    from snake_mjx.plots import draw_top_view
+
     plt = _plt()
     fig, axes = plt.subplots(2, 2, figsize=(10, 8.5), dpi=110)
-    cmap = plt.get_cmap("viridis")
     for ax, (key, title) in zip(axes.ravel(), panels):
         if key not in data:
             ax.axis("off")
             continue
         lp = data[key]
-        idx = np.arange(0, len(lp), max(1, int(round(2.0 / dt))))  # the body every 2 s
-        for j, t in enumerate(idx):
-            ax.plot(lp[t, :, 0], lp[t, :, 1], "-o", ms=2, lw=1.2, color=cmap(j / max(1, len(idx) - 1)))
+        draw_top_view(ax, lp, dt, every=2.0, ms=2, lw=1.2)
         com = lp.mean(1)
-        ax.plot(com[:, 0], com[:, 1], "k-", lw=0.7)
         d = np.linalg.norm(com[-1, :2] - com[0, :2])
         ax.set_title(f"{title}: {d:.2f} m in {len(lp) * dt:.0f} s", fontsize=9)
-        ax.set_aspect("equal", adjustable="datalim")
-        ax.grid(True, alpha=0.3)
-        ax.set_xlabel("x (m)")
-        ax.set_ylabel("y (m)")
     fig.suptitle("Figures 12-13: links seen from above every 2 s (colour: time)", fontsize=10)
     fig.tight_layout()
     path = figures / "fig12_13_top_views.png"

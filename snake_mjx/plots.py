@@ -43,28 +43,36 @@ def convergence(histories: dict[str, np.ndarray], path: str | Path, title: str =
     plt.close(fig)
 
 
+def draw_top_view(ax, link_pos: np.ndarray, dt: float, every: float = 1.0, ms: float = 2.5,
+                  lw: float = 1.5):
+    """Draw on `ax` the body every `every` seconds, coloured by time (viridis), and the centre
+    of the links as a black line; return the colour map. link_pos: (T, n_links, 3)."""
+    import matplotlib.pyplot as plt
+
+    cmap = plt.get_cmap("viridis")
+    idx = np.arange(0, link_pos.shape[0], max(1, int(round(every / dt))))
+    for j, t in enumerate(idx):
+        ax.plot(link_pos[t, :, 0], link_pos[t, :, 1], "-o", color=cmap(j / max(1, len(idx) - 1)),
+                ms=ms, lw=lw)
+    com = link_pos.mean(1)
+    ax.plot(com[:, 0], com[:, 1], color="k", lw=0.8, alpha=0.7, label="centre of links")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.grid(True, alpha=0.3)
+    return cmap
+
+
 def top_view(link_pos: np.ndarray, dt: float, path: str | Path, title: str = "",
              every: float = 1.0) -> None:
     """Top view of the links over time (Figures 12-13): the body every `every` seconds, coloured
     by time, and the head's path. link_pos: (T, n_links, 3) world positions."""
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(6, 5), dpi=120)
-    n = link_pos.shape[0]
-    stride = max(1, int(round(every / dt)))
-    idx = np.arange(0, n, stride)
-    cmap = plt.get_cmap("viridis")
-    for j, t in enumerate(idx):
-        c = cmap(j / max(1, len(idx) - 1))
-        ax.plot(link_pos[t, :, 0], link_pos[t, :, 1], "-o", color=c, ms=2.5, lw=1.5)
-    com = link_pos.mean(1)
-    ax.plot(com[:, 0], com[:, 1], color="k", lw=0.8, alpha=0.7, label="centre of links")
+    cmap = draw_top_view(ax, link_pos, dt, every)
     ax.plot(link_pos[0, 0, 0], link_pos[0, 0, 1], "r*", ms=9, label="head at t = 0")
-    sm = plt.cm.ScalarMappable(cmap=cmap, norm=plt.Normalize(0, (n - 1) * dt))
+    sm = plt.cm.ScalarMappable(cmap=cmap, norm=plt.Normalize(0, (link_pos.shape[0] - 1) * dt))
     fig.colorbar(sm, ax=ax, label="time (s)")
-    ax.set_aspect("equal", adjustable="datalim")
-    ax.set_xlabel("x (m)")
-    ax.set_ylabel("y (m)")
-    ax.grid(True, alpha=0.3)
     ax.legend(fontsize=7, loc="best")
     ax.set_title(title or "links seen from above")
     fig.tight_layout()
