@@ -14,7 +14,7 @@
 set -uo pipefail
 stage=$1; limit=${2:-0}; shift $(( $# >= 2 ? 2 : 1 ))
 E=1e3:1e5:8
-floors=$(python3 -c "from snake_mjx.sweep import parse_moduli; print(','.join(f'{e:g}' for e in parse_moduli('$E')))")
+floors=$(python3 -c "from snake_mjx.sweep import parse_moduli; print(','.join(repr(float(e)) for e in parse_moduli('$E')))")
 cfg=experiments/configs/sweep.toml
 best() {  # the best.json with the smallest f of a search folder (snake_mjx.search.best_file)
   python3 -c "import sys; from snake_mjx.search import best_file; print(best_file(sys.argv[1]))" "$1"
