@@ -32,6 +32,14 @@ def _plt():
     return plt
 
 
+def save(fig, path: Path) -> Path:
+    """Lay out, write and close a figure; return its path."""
+    fig.tight_layout()
+    fig.savefig(path)
+    _plt().close(fig)
+    return path
+
+
 def read_csv(path: Path) -> list[dict]:
     with open(path) as f:
         return list(csv.DictReader(f))
@@ -67,11 +75,7 @@ def fig11(results: Path, figures: Path) -> Path:
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=7)
     ax.set_title("Figure 11: objective over generations")
-    fig.tight_layout()
-    path = figures / "fig11_convergence.png"
-    fig.savefig(path)
-    plt.close(fig)
-    return path
+    return save(fig, figures / "fig11_convergence.png")
 
 
 MOVED_M = 0.05  # |d| over T above which a run counts as having moved (table's "moved" column)
@@ -120,10 +124,7 @@ def fig14(stats: dict, names: list[str], path: Path, title: str) -> Path:
         ax.grid(True, axis="y", alpha=0.3)
     axes[0].legend(fontsize=7)
     fig.suptitle(title, fontsize=10)
-    fig.tight_layout()
-    fig.savefig(path)
-    plt.close(fig)
-    return path
+    return save(fig, path)
 
 
 def fig12_13(results: Path, figures: Path) -> Path | None:
@@ -148,11 +149,7 @@ def fig12_13(results: Path, figures: Path) -> Path | None:
         d = np.linalg.norm(com[-1, :2] - com[0, :2])
         ax.set_title(f"{title}: {d:.2f} m in {len(lp) * dt:.0f} s", fontsize=9)
     fig.suptitle("Figures 12-13: links seen from above every 2 s (colour: time)", fontsize=10)
-    fig.tight_layout()
-    path = figures / "fig12_13_top_views.png"
-    fig.savefig(path)
-    plt.close(fig)
-    return path
+    return save(fig, figures / "fig12_13_top_views.png")
 
 
 def table1(results: Path) -> str:
@@ -225,6 +222,139 @@ def claims_md(stats: dict) -> str:
     return head + "\n".join(lines)
 
 
+# Issue 6: each series of the floor comparison is one sweep.csv under experiments/results/;
+# the first folder present serves (GPU runs first, then the CPU stand-ins).
+SWEEP_SERIES = (
+    ("GA per floor, re-evaluated", ("sweep_eval_optima", "sweep_cpu_eval_optima")),
+    ("robust GA (mean f over the 8 soft floors)", ("sweep_eval_robust",)),
+    ("alpha (soft-found)", ("sweep_eval_alpha", "sweep_cpu_eval_alpha")),
+    ("beta (hard-found)", ("sweep_eval_beta", "sweep_cpu_eval_beta")),
+)
+HARD_X = 3e5  # where the hard floor sits on the E axis of the sweep figure
+
+
+def _floor_key(r: dict) -> str:
+    return "hard" if r["kind"] == "hard" else f"{float(r['E']):.6g}"
+
+
+def sweep_series(results: Path) -> dict[str, tuple[str, dict]]:
+    """label -> (folder, {floor key: row}) for each series of SWEEP_SERIES that has a sweep.csv."""
+    out = {}
+    for label, folders in SWEEP_SERIES:
+        for name in folders:
+            f = results / name / "sweep.csv"
+            if f.exists():
+                out[label] = (name, {_floor_key(r): r for r in read_csv(f)})
+                break
+    return out
+
+
+def fig_sweep(results: Path, figures: Path) -> Path | None:
+    """f and V against E (log) for the per-floor optima, the robust gait, alpha and beta; the
+    hard floor at the right end."""
+    series = sweep_series(results)
+    if not series:
+        return None
+    plt = _plt()
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4), dpi=120)
+    for i, (label, (_, rows)) in enumerate(series.items()):
+        soft = sorted((float(k), r) for k, r in rows.items() if k != "hard")
+        for ax, key in zip(axes, ("f_mean", "V_mean")):
+            x = [e for e, _ in soft]
+            y = [float(r[key]) for _, r in soft]
+            err = [float(r.get(key.replace("_mean", "_std")) or 0) for _, r in soft]
+            ax.errorbar(x, y, yerr=err, color=f"C{i}", marker="o", ms=3, capsize=2, label=label)
+            if "hard" in rows:
+                h = rows["hard"]
+                ax.errorbar([HARD_X], [float(h[key])], yerr=[float(h.get(key.replace("_mean", "_std")) or 0)],
+                            color=f"C{i}", marker="s", ms=5, capsize=2)
+    search = results / "sweep_search" / "sweep.csv"
+    if search.exists():  # the search's own best: its luckiest draw, so biased low
+        rows = {_floor_key(r): r for r in read_csv(search)}
+        for ax, key in zip(axes, ("f_mean", "V_mean")):
+            xy = sorted((HARD_X if k == "hard" else float(k), float(r[key])) for k, r in rows.items())
+            ax.plot(*zip(*xy), "x", color="0.4", label="GA per floor: the search's own best (its luckiest draw)")
+    for ax, label in zip(axes, ("f = A/V + B P", "V (m/s)")):
+        ax.set_xscale("log")
+        ax.axvline(2e5, color="k", lw=0.5)
+        ax.set_xticks([1e3, 1e4, 1e5, HARD_X], ["1e3", "1e4", "1e5", "hard"])
+        ax.set_xlabel("Young's modulus E of the soft floor (Pa)")
+        ax.set_ylabel(label)
+        ax.grid(True, which="both", alpha=0.3)
+    axes[0].set_yscale("log")
+    axes[0].set_ylim(400, 4000)  # where the moving gaits are; a gait that stands still is far above
+    above = [label.split(" (")[0] for label, (_, rows) in series.items()
+             if any(float(r["f_mean"]) > 4000 for r in rows.values())]
+    if above:
+        axes[0].text(0.02, 0.03, f"off the top (f > 4000, standing still): {', '.join(above)}",
+                     fontsize=7, transform=axes[0].transAxes, va="bottom")
+    axes[0].legend(fontsize=7, loc="upper right")
+    fig.suptitle("Floor stiffness: one gait per floor, one robust gait, and the two single-floor gaits")
+    return save(fig, figures / "sweep_compare.png")
+
+
+def fig_sweep_params(results: Path, figures: Path) -> Path | None:
+    """Each best parameter of the GA per floor against E (snake_mjx.plots.sweep, as the sweep
+    CLI draws it), from sweep_search/sweep.csv."""
+    f = results / "sweep_search" / "sweep.csv"
+    if not f.exists():
+        return None
+    from snake_mjx import plots
+
+    def number(k, v):
+        return v if k == "kind" or v == "" else float(v)
+
+    rows = [{k: number(k, v) for k, v in r.items()} for r in read_csv(f)]
+    out = figures / "sweep_search"
+    out.mkdir(exist_ok=True)
+    plots.sweep(rows, out, params=True)
+    return out / "sweep_params.png"
+
+
+def sweep_md(results: Path) -> str:
+    """One row per floor: the per-floor search's own best (biased low: its luckiest draw) and
+    generations, then each series of SWEEP_SERIES as f (V)."""
+    series = sweep_series(results)
+    search = results / "sweep_search" / "sweep.csv"
+    search = {_floor_key(r): r for r in read_csv(search)} if search.exists() else {}
+    if not series and not search:
+        return "(no sweep results yet)\n"
+    keys = sorted({k for _, rows in series.values() for k in rows} | set(search),
+                  key=lambda k: float("inf") if k == "hard" else float(k))
+
+    def runs(rows: dict) -> str:
+        r = next(iter(rows.values()))
+        return "1 run" if float(r.get("f_std") or 0) == 0 else "mean ± sd of runs"
+
+    head = ("| E (Pa) | GA per floor: search's best f (generations) | "
+            + " | ".join(f"{label}: f ({runs(rows)}), V (m/s)" for label, (_, rows) in series.items())
+            + " |\n| ---: | ---: |" + " ---: |" * len(series) + "\n")
+    lines = []
+    for k in keys:
+        cells = [k if k == "hard" else f"{float(k):,.0f}"]
+        r = search.get(k)
+        cells.append(f"{float(r['f_mean']):.0f} ({r.get('generations', '?')})" if r else "")
+        for _, rows in series.values():
+            r = rows.get(k)
+            if r is None:
+                cells.append("")
+                continue
+            sd = float(r.get("f_std") or 0)
+            cells.append(f"{float(r['f_mean']):.0f}" + (f" ± {sd:.0f}" if sd else "") + f", {float(r['V_mean']):.3f}")
+        lines.append("| " + " | ".join(cells) + " |")
+    soft = [k for k in keys if k != "hard"]
+
+    def soft_mean(rows: dict) -> str:  # the robust objective's own measure, where all floors ran
+        if not soft or any(k not in rows for k in soft):
+            return ""
+        return f"{np.mean([float(rows[k]['f_mean']) for k in soft]):.0f}"
+
+    lines.append(f"| mean f over the {len(soft)} soft floors | {soft_mean(search)} | "
+                 + " | ".join(soft_mean(rows) for _, rows in series.values()) + " |")
+    src = ", ".join(f"`{folder}`" for folder, _ in series.values())
+    return head + "\n".join(lines) + f"\n\nFiles: `sweep_search`{', ' + src if src else ''} under experiments/results/.\n"
+
+
 def fill(doc: Path, blocks: dict[str, str]) -> None:
     """Replace each generated block of `doc` (markers must exist; a missing one is an error)."""
     text = doc.read_text()
@@ -263,6 +393,10 @@ def main(argv=None) -> int:
     t = fig12_13(a.results, a.figures)
     if t:
         written.append(t)
+    for t in (fig_sweep(a.results, a.figures), fig_sweep_params(a.results, a.figures)):
+        if t:
+            written.append(t)
+    blocks["sweeps"] = sweep_md(a.results)
     fill(a.doc, blocks)
     for w in written:
         print(f"wrote {w}")

@@ -46,6 +46,17 @@ def make_fixture(results: Path, rng) -> dict:
             for floor in ("soft", "hard"):
                 for r in range(3):
                     w.writerow([n, "'" not in n, floor, r, rng.uniform(100, 900), 0.02, 3.0, 0.6, False])
+    # issue 6: a search sweep, a robust gait and alpha over two soft floors and the hard one
+    floors = [("soft", "1000", "1"), ("soft", "100000", "1"), ("hard", "", "1")]
+    for name, extra in (("sweep_search", "generations"), ("sweep_eval_robust", "f_std"),
+                        ("sweep_cpu_eval_alpha", "f_std")):
+        (results / name).mkdir()
+        params = ",".join(PARAM_NAMES) if extra == "generations" else ""
+        lines = [f"kind,E,friction,f_mean,V_mean,P_mean,{extra}" + (f",{params}" if params else "")]
+        lines += [f"{k},{E},{mu},{rng.uniform(600, 2000):.3f},0.2,500,{3 if params else 50}"
+                  + ("," + ",".join(f"{x:.3f}" for x in rng.uniform(-1, 2, 10)) if params else "")
+                  for k, E, mu in floors]
+        (results / name / "sweep.csv").write_text("\n".join(lines) + "\n")
     lp = np.cumsum(rng.normal(0, 0.01, (40, 15, 3)), 0)
     np.savez(results / "top_view_traces.npz", dt=np.float32(0.05),
              **{"soft/before search": lp, "soft/alpha": lp, "hard/before search": lp, "hard/beta": lp})
@@ -60,13 +71,16 @@ def test_figures_regenerate_from_results_alone(tmp_path):
     shutil.copy(ROOT / "docs" / "results.md", doc)
     assert load_figures().main(["--results", str(results), "--figures", str(figures), "--doc", str(doc)]) == 0
     for name in ("fig11_convergence.png", "fig14_validation_ours.png", "fig14_validation_paper.png",
-                 "fig12_13_top_views.png"):
+                 "fig12_13_top_views.png", "sweep_compare.png", "sweep_search/sweep_params.png"):
         assert (figures / name).stat().st_size > 5000, name
     text = doc.read_text()
     soft_best = min((bests[("soft", s)] for s in (0, 1)), key=lambda r: r["f"])
     assert f"{soft_best['W_t-p']:.4f}" in text  # Table 1 holds the best soft seed's value
     assert "| alpha' |" in text and "| paper beta |" in text
     assert "| 3 | hard | paper beta | " in text  # the claims table, one row per comparison
+    block = text.split("<!-- BEGIN generated:sweeps -->")[1].split("<!-- END generated:sweeps -->")[0]
+    sweep_rows = [line for line in block.splitlines() if line.startswith(("| 1,000 |", "| 100,000 |", "| hard |"))]
+    assert len(sweep_rows) == 3 and all(line.count("|") == 5 for line in sweep_rows)  # E, search, 2 series
     # running it again gives the same page (blocks are replaced, not appended)
     assert load_figures().main(["--results", str(results), "--figures", str(figures), "--doc", str(doc)]) == 0
     assert doc.read_text() == text
