@@ -25,7 +25,7 @@ render-deps:
 # Two workers (the CI machine has 2 cores); a test file stays on one worker so that its
 # compiled-once fixtures are compiled once. pytest's exit code 5 (no tests) fails the target.
 test: install
-	$(PY) -m pytest -q -n 2 --dist loadfile tests
+	$(PY) -m pytest -q -n 2 --dist loadfile --durations=12 tests
 
 bench: install
 	$(PY) -m snake_mjx.bench --out bench.json

@@ -122,10 +122,7 @@ class SweepEvaluator:
             F, R = floors.spring_constant.shape[0], keys.shape[0]
             flat_floor = jax.tree.map(lambda x: jnp.repeat(x, R), floors)
             flat_keys = jnp.tile(keys, (F, 1))
-            if params.ndim == 2:  # one vector per floor
-                flat_params = jnp.repeat(params, R, axis=0)
-            else:
-                flat_params = jnp.broadcast_to(params, (F * R, params.shape[-1]))
+            flat_params = jnp.repeat(params, R, axis=0)  # (F, P) -> (F R, P)
             s = ro.population(flat_params, flat_keys, flat_floor, feedback=cfg.run.feedback)
             return jax.tree.map(lambda x: x.reshape(F, R, *x.shape[1:]), s)
 
@@ -136,7 +133,10 @@ class SweepEvaluator:
         import jax.numpy as jnp
 
         keys = jax.random.split(jax.random.PRNGKey(seed), runs)
-        return jax.device_get(self.jitted(jnp.asarray(params, jnp.float32), keys, floors))
+        # one vector for all floors is broadcast here, so both forms share one compiled program
+        F = floors.spring_constant.shape[0]
+        params = jnp.broadcast_to(jnp.asarray(params, jnp.float32), (F, np.shape(params)[-1]))
+        return jax.device_get(self.jitted(params, keys, floors))
 
 
 def groups(cfg: SearchConfig, floors: list[Floor]):
