@@ -45,11 +45,11 @@ def test_soft_sweep_applies_each_members_floor_and_never_recompiles():
     assert not swept.diverged.any()
     z = np.asarray(swept.com_start[:, 0, 2])
     assert z[0] < z[1] - 0.003  # the softer floor: the robot rests deeper
-    # member 1's floor alone (twice, the same program): the same score as inside the sweep
-    alone = ev(params, floor_params_of(cfg, [Floor("soft", 3e4, 1.0)] * 2), runs=1, seed=0)
-    assert float(alone.f[0, 0]) == pytest.approx(float(swept.f[1, 0]), rel=1e-4)
-    # other moduli and frictions: the same compiled program
-    ev(params, floor_params_of(cfg, [Floor("soft", 1e3, 0.5), Floor("soft", 1e5, 0.8)]), runs=1, seed=0)
+    # member 1's floor in another sweep, beside a new modulus and friction: the same score as
+    # inside the first sweep, from the same compiled program
+    other = ev(params, floor_params_of(cfg, [Floor("soft", 3e4, 1.0), Floor("soft", 1e5, 0.8)]), runs=1, seed=0)
+    assert float(other.f[0, 0]) == pytest.approx(float(swept.f[1, 0]), rel=1e-4)
+    assert float(other.f[1, 0]) != pytest.approx(float(other.f[0, 0]), rel=1e-3)
     assert ev.jitted._cache_size() == 1
 
 
@@ -60,20 +60,21 @@ def test_hard_sweep_member_equals_a_single_floor_run():
     several % within 0.1 s (README, "Known limits"), which is not what this test is about."""
     cfg = group_cfg(SearchConfig(objective=SHORT, run=RunConfig(feedback=False)), "hard")
     params = load_params(TABLE1_SOFT)
-    swept = SweepEvaluator(cfg)(params, floor_params_of(cfg, [Floor("hard", None, 0.4),
-                                                              Floor("hard", None, 1.0)]), runs=1, seed=0)
+    ev = SweepEvaluator(cfg)
+    floors = floor_params_of(cfg, [Floor("hard", None, 0.4), Floor("hard", None, 1.0)])
+    swept = ev(params, floors, runs=1, seed=0)
     ro = Rollout(Simulator(ModelConfig(floor=FloorConfig(kind="hard", friction=1.0))), cfg.cpg, SHORT)
     key = jax.random.split(jax.random.PRNGKey(0), 1)[0]
     alone = jax.jit(lambda p, k: ro.single(p, k, feedback=False))(jnp.asarray(params), key)
     assert float(swept.f[1, 0]) == pytest.approx(float(alone.f), rel=1e-4)
     assert float(swept.f[0, 0]) != pytest.approx(float(alone.f), rel=1e-3)  # friction matters
-    # one parameter vector per floor (a search sweep's optima): floor k runs its own vector
-    ev = SweepEvaluator(cfg)
-    floors = floor_params_of(cfg, [Floor("hard", None, 0.4), Floor("hard", None, 1.0)])
+    # one parameter vector per floor (a search sweep's optima): floor k runs its own vector,
+    # in the same compiled program
     per_floor = ev(np.stack([params * 0.5, params]), floors, runs=1, seed=0)
     halved = ev(params * 0.5, floors, runs=1, seed=0)
     assert float(per_floor.f[0, 0]) == pytest.approx(float(halved.f[0, 0]), rel=1e-5)
     assert float(per_floor.f[1, 0]) == pytest.approx(float(swept.f[1, 0]), rel=1e-5)
+    assert ev.jitted._cache_size() == 1
 
 
 def test_per_floor_params_reads_a_search_sweeps_rows_by_floor(tmp_path):
