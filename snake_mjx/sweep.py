@@ -12,8 +12,9 @@ plane, no blocks): named `hard` in --E, it runs as a second program.
                                        the outputs and checkpoint resume of snake_mjx.search
 
 Outputs in --out: sweep.csv (one row per floor: E, friction, f, V, P, and in search mode the
-best parameters and the generations run), sweep_fVP.png (f, V, P against E, log axis), sweep_params.png (search mode:
-each best parameter against E), and per floor the files of snake_mjx.search (search mode).
+best parameters and the generations run), sweep_fVP.png (f, V, P against E, log axis),
+sweep_params.png (search mode: each best parameter against E), and per floor the files of
+snake_mjx.search (search mode).
 A search stopped by SIGTERM or Ctrl-C checkpoints and still writes sweep.csv with the best so far
 (the hard floors run first, being cheap); re-running the same command continues it.
 
