@@ -234,18 +234,24 @@ HARD_X = 3e5  # where the hard floor sits on the E axis of the sweep figure
 
 
 def _floor_key(r: dict) -> str:
+    """A floor by E alone: the sweeps of docs/results.md have one friction (a friction sweep's
+    rows would collide here)."""
     return "hard" if r["kind"] == "hard" else f"{float(r['E']):.6g}"
+
+
+def sweep_rows(results: Path, name: str) -> dict | None:
+    """{floor key: row} of results/<name>/sweep.csv, or None where there is none."""
+    f = results / name / "sweep.csv"
+    return {_floor_key(r): r for r in read_csv(f)} if f.exists() else None
 
 
 def sweep_series(results: Path) -> dict[str, tuple[str, dict]]:
     """label -> (folder, {floor key: row}) for each series of SWEEP_SERIES that has a sweep.csv."""
     out = {}
     for label, folders in SWEEP_SERIES:
-        for name in folders:
-            f = results / name / "sweep.csv"
-            if f.exists():
-                out[label] = (name, {_floor_key(r): r for r in read_csv(f)})
-                break
+        found = next(((name, rows) for name in folders if (rows := sweep_rows(results, name))), None)
+        if found:
+            out[label] = found
     return out
 
 
@@ -268,9 +274,8 @@ def fig_sweep(results: Path, figures: Path) -> Path | None:
                 h = rows["hard"]
                 ax.errorbar([HARD_X], [float(h[key])], yerr=[float(h.get(key.replace("_mean", "_std")) or 0)],
                             color=f"C{i}", marker="s", ms=5, capsize=2)
-    search = results / "sweep_search" / "sweep.csv"
-    if search.exists():  # the search's own best: its luckiest draw, so biased low
-        rows = {_floor_key(r): r for r in read_csv(search)}
+    rows = sweep_rows(results, "sweep_search")
+    if rows:  # the search's own best: its luckiest draw, so biased low
         for ax, key in zip(axes, ("f_mean", "V_mean")):
             xy = sorted((HARD_X if k == "hard" else float(k), float(r[key])) for k, r in rows.items())
             ax.plot(*zip(*xy), "x", color="0.4", label="GA per floor: the search's own best (its luckiest draw)")
@@ -304,6 +309,7 @@ def fig_sweep_params(results: Path, figures: Path) -> Path | None:
     def number(k, v):
         return v if k == "kind" or v == "" else float(v)
 
+    # every row, one line per friction (sweep_rows keys by E alone)
     rows = [{k: number(k, v) for k, v in r.items()} for r in read_csv(f)]
     out = figures / "sweep_search"
     out.mkdir(exist_ok=True)
@@ -315,8 +321,7 @@ def sweep_md(results: Path) -> str:
     """One row per floor: the per-floor search's own best (biased low: its luckiest draw) and
     generations, then each series of SWEEP_SERIES as f (V)."""
     series = sweep_series(results)
-    search = results / "sweep_search" / "sweep.csv"
-    search = {_floor_key(r): r for r in read_csv(search)} if search.exists() else {}
+    search = sweep_rows(results, "sweep_search") or {}
     if not series and not search:
         return "(no sweep results yet)\n"
     keys = sorted({k for _, rows in series.values() for k in rows} | set(search),
