@@ -93,11 +93,15 @@ def bench_mjx(floor: str, batch: int, steps: int, solver: str = "CG", **levers) 
 
         return jax.lax.scan(body, state, targets)[0]
 
-    t0 = time.perf_counter()
-    state = jax.block_until_ready(run(state, targets[:steps]))
+    t0 = time.perf_counter()  # compile apart from the first run: they scale differently
+    compiled = run.lower(state, targets[:steps]).compile()
     compile_s = time.perf_counter() - t0
+    print(f"# mjx {floor} batch {batch}: compiled in {compile_s:.1f} s", flush=True)
     t0 = time.perf_counter()
-    state = jax.block_until_ready(run(state, targets[steps:]))
+    state = jax.block_until_ready(compiled(state, targets[:steps]))
+    first_run_s = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    state = jax.block_until_ready(compiled(state, targets[steps:]))
     run_s = time.perf_counter() - t0
     finite = bool(jnp.all(jnp.isfinite(state.data.qpos)))
     pool = {}
@@ -107,7 +111,8 @@ def bench_mjx(floor: str, batch: int, steps: int, solver: str = "CG", **levers) 
     mem = _peak_bytes()
     return {"engine": "mjx", "floor": floor, "batch": batch, "steps": steps, **_levers(cfg),
             "nv": int(sim.mj_model.nv), "nefc": int(state.data._impl.efc_J.shape[-2]),
-            "first_call_s": compile_s, "run_s": run_s, "env_steps_per_s": batch * steps / run_s,
+            "compile_s": compile_s, "first_run_s": first_run_s,
+            "first_call_s": compile_s + first_run_s, "run_s": run_s, "env_steps_per_s": batch * steps / run_s,
             "step_latency_ms": run_s / steps * 1e3, "peak_bytes": mem, "finite": finite, **pool}
 
 
@@ -131,6 +136,7 @@ def bench_rollout(floor: str, population: int, duration: float, solver: str = "N
     t0 = time.perf_counter()  # compiled ahead of time, so one timed run suffices (T = 30 s is long)
     fn = jax.jit(lambda p, k: ro.population(p, k)).lower(params, keys).compile()
     first = time.perf_counter() - t0
+    print(f"# rollout {floor} population {population}: compiled in {first:.1f} s", flush=True)
     t0 = time.perf_counter()
     score = jax.block_until_ready(fn(params, keys))
     run_s = time.perf_counter() - t0
@@ -320,6 +326,19 @@ def main(argv=None) -> None:
             for row in r["stages"]:
                 print(f"profile   {floor:5} {a.profile:6d} {row['stage']:36} {row['stage_ms']:8.3f} ms "
                       f"(cumulative {row['prefix_ms']:.3f} ms)", flush=True)
+        # the C pools first: seconds each, so a call cut off in a long MJX row still has them
+        if a.rollouts and not a.no_c:
+            r = bench_c_rollout(floor, a.c_duration, a.processes, a.duration)
+            results.append(r)
+            keep()
+            print(f"c-rollout {floor:5} {a.processes}p {r['rollouts_per_s']:9.3f} rollouts/s "
+                  f"({r['s_per_30s_rollout']:.1f} s per {a.duration:g} s rollout per process)", flush=True)
+        if a.batches and not a.no_c:
+            r = bench_c(floor, a.c_steps, a.processes)
+            results.append(r)
+            keep()
+            print(f"{'mujoco-c':9} {floor:5} {a.processes:5d}p {r['env_steps_per_s']:12.0f} "
+                  f"({r['steps_per_s_per_process']:.0f}/process, {r['model']})", flush=True)
         for pop in [int(x) for x in a.rollouts.split(",") if x]:
             try:
                 r = bench_rollout(floor, pop, a.duration, a.solvers.split(",")[0], **levers)
@@ -331,12 +350,6 @@ def main(argv=None) -> None:
                 print(f"rollout   {floor:5} {pop:6d} {r['error'][:80]}", flush=True)
             results.append(r)
             keep()
-        if a.rollouts and not a.no_c:
-            r = bench_c_rollout(floor, a.c_duration, a.processes, a.duration)
-            results.append(r)
-            keep()
-            print(f"c-rollout {floor:5} {a.processes}p {r['rollouts_per_s']:9.3f} rollouts/s "
-                  f"({r['s_per_30s_rollout']:.1f} s per {a.duration:g} s rollout per process)", flush=True)
         for solver in a.solvers.split(","):
             for b in [int(x) for x in a.batches.split(",") if x]:
                 try:
@@ -352,11 +365,6 @@ def main(argv=None) -> None:
                     print(f"{'mjx':9} {floor:5} {solver:6} {b:6d} {r['env_steps_per_s']:12.0f} "
                           f"{r['step_latency_ms']:8.2f} {r['first_call_s']:8.1f} {gb:8.2f}", flush=True)
                 keep()
-        if a.batches and not a.no_c:
-            r = bench_c(floor, a.c_steps, a.processes)
-            results.append(r)
-            print(f"{'mujoco-c':9} {floor:5} {a.processes:5d}p {r['env_steps_per_s']:12.0f} "
-                  f"({r['steps_per_s_per_process']:.0f}/process, {r['model']})", flush=True)
     keep()
     print(f"wrote {a.out}")
 
