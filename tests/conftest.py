@@ -82,3 +82,15 @@ def reference_static():
 @pytest.fixture(scope="session")
 def reference_motion(motion_targets):
     return reference_run(ModelConfig(), motion_targets, x_range=(-1.0, 1.0), y_range=(-0.9, 0.5))
+
+
+# The longest files first: `make test` runs two xdist workers that take whole files (loadfile) in
+# collection order, so a long file collected last (test_sweep.py, alphabetically) left one worker
+# idle for minutes at the end. Longest-first keeps both busy; the order inside a file is kept.
+LONGEST_FIRST = ("test_floor.py", "test_sweep.py", "test_search.py", "test_rollout.py",
+                 "test_sharding.py", "test_rolling.py", "test_evaluate.py", "test_render.py")
+
+
+def pytest_collection_modifyitems(items):
+    rank = {name: k for k, name in enumerate(LONGEST_FIRST)}
+    items.sort(key=lambda item: rank.get(item.path.name, len(rank)))  # stable

@@ -37,7 +37,9 @@ def test_parse_moduli():
 
 
 def test_soft_sweep_applies_each_members_floor_and_never_recompiles():
-    cfg = group_cfg(SearchConfig(objective=SOFT_SHORT), "soft")
+    # 12 block slots per link (nv 200, not 574): what is checked is where each member's floor
+    # numbers go, not the floor's fidelity (tests/test_floor.py); 132 -> ~110 s alone on CI's CPU
+    cfg = group_cfg(SearchConfig(floor=FloorConfig(slots_per_link=12), objective=SOFT_SHORT), "soft")
     ev = SweepEvaluator(cfg)
     params = load_params(TABLE1_SOFT)
     swept = ev(params, floor_params_of(cfg, [Floor("soft", 3e3, 1.0), Floor("soft", 3e4, 1.0)]),
