@@ -1,15 +1,15 @@
 # The benchmark calls for issues 2 and 3 (all under the package's full float32), one device call
-# each (`bash experiments/device/call_bench.sh steps|rollouts`, carry .whl):
+# each (`bash experiments/device/call_bench.sh steps|rollouts|profile`, carry .whl):
 #   steps:    issue 2's soft-floor step with the contact cap at batches 1024 and 8192 beside the
 #             16-core plain-MuJoCo pool on the full static field (until SOFT_UNTIL s), then
 #             issue 3's full T = 30 s hard-floor rollouts of 1024 and 4096 individuals beside the
 #             C pool running the same controller (until LIMIT s);
 #   rollouts: issue 3's 1 s soft-floor rollouts of 256 individuals (the target's generation)
-#             beside the C pool (until SOFT_UNTIL s), then where the hard step's time goes on the
-#             GPU (`--profile 64`, until LIMIT s).
-# The C pools run first in each stage (seconds); bench.py keeps every row it has measured. Stage
-# ends are absolute times (s since the call started); batch 64 of the soft step and the hard
-# rollouts of 64 were measured in session 6 (docs/benchmarks.md).
+#             beside the C pool (until SOFT_UNTIL s), then the hard rollouts of 4096 alone;
+#   profile:  where a step's time goes on the GPU (`--profile 64`), hard floor then soft floor.
+# steps and rollouts ran in session 7 (docs/benchmarks.md; rollouts as the same commands inline);
+# profile has not run. The C pools run first in each stage (seconds); bench.py keeps every row it
+# has measured. Stage ends are absolute times (s since the call started).
 source experiments/device/setup.sh
 bench() { local until=$1; shift
   timeout $(( until - SECONDS )) python3 -m snake_mjx.bench "$@" 2>&1 | q
@@ -21,9 +21,14 @@ case "${1:-steps}" in
     bench ${LIMIT:-585} --floors hard --solvers Newton --rollouts 1024,4096 --duration 30 \
       --c-duration 2 --batches '' --out $OUT/bench_hard_rollouts30.json ;;
   rollouts)
-    bench ${SOFT_UNTIL:-330} --floors soft --solvers Newton --max-contact-points 160 \
+    bench ${SOFT_UNTIL:-205} --floors soft --solvers Newton --max-contact-points 160 \
       --rollouts 256 --duration 1 --c-duration 1 --batches '' --out $OUT/bench_soft_rollouts256.json
-    bench ${LIMIT:-585} --floors hard --solvers Newton --profile 64 --steps 200 --batches '' \
-      --no-c --out $OUT/bench_hard_profile64.json ;;
-  *) echo "usage: call_bench.sh steps|rollouts" >&2; exit 2 ;;
+    bench ${LIMIT:-395} --floors hard --solvers Newton --rollouts 4096 --duration 30 --no-c \
+      --batches '' --out $OUT/bench_hard_rollouts30_4096.json ;;
+  profile)
+    bench ${HARD_UNTIL:-250} --floors hard --solvers Newton --profile 64 --steps 200 --batches '' \
+      --no-c --out $OUT/bench_hard_profile64.json
+    bench ${LIMIT:-585} --floors soft --solvers Newton --max-contact-points 160 --profile 64 \
+      --steps 20 --batches '' --no-c --out $OUT/bench_soft_profile64.json ;;
+  *) echo "usage: call_bench.sh steps|rollouts|profile" >&2; exit 2 ;;
 esac
