@@ -7,6 +7,7 @@ through `model_for(params)`, a pure function, so a batch can hold many floors in
 
 from __future__ import annotations
 
+import warnings
 from typing import NamedTuple, Optional
 
 import jax
@@ -29,6 +30,13 @@ class Simulator:
     """Static simulation context for one ModelConfig."""
 
     def __init__(self, cfg: ModelConfig):
+        if cfg.floor.kind == "soft" and cfg.sim.max_contact_points > 0:
+            warnings.warn(
+                f"max_contact_points = {cfg.sim.max_contact_points} on the soft floor: MJX keeps only "
+                "the deepest contacts, the ground's included, so whenever more press at once the "
+                "robot loses support (at rest: 201 at E = 8.75e3 Pa, 371 at 1e3; a cap of 160 sinks "
+                "it 50% deeper at 8.75e3 and into the ground at 1e3, experiments/results/"
+                "cap_static.json). 0 keeps every contact.", UserWarning, stacklevel=2)
         self.cfg = cfg
         self.mj_model, self.layout = build_model(cfg)
         self.mx = mjx.put_model(self.mj_model, impl="jax")

@@ -84,3 +84,20 @@ def test_servo_torque_never_exceeds_limit_under_load(hard):
     assert tau.max() <= ROBOT.max_torque * (1 + 1e-5)
     assert tau[:, 6].max() >= ROBOT.max_torque * 0.99  # the limit is reached, not avoided
     assert np.abs(tr.joint_vel).max() <= ROBOT.max_speed * 1.02
+
+
+def test_a_contact_cap_on_the_soft_floor_warns():
+    """The cap drops support when more contacts press than it keeps (experiments/cap_static.py:
+    the searches' 160 sinks a resting robot 50% deeper), so setting one on the soft floor says
+    so; the hard floor's 30 contact slots never reach a cap of 160, and no cap is silent."""
+    import warnings
+
+    from snake_mjx.config import FloorConfig, ModelConfig, SimConfig
+    from snake_mjx.sim import Simulator
+
+    with pytest.warns(UserWarning, match="max_contact_points = 160 on the soft floor"):
+        Simulator(ModelConfig(sim=SimConfig(max_contact_points=160)))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        Simulator(ModelConfig(floor=FloorConfig(kind="hard"), sim=SimConfig(max_contact_points=160)))
+        Simulator(ModelConfig())
