@@ -85,8 +85,8 @@ def reference_motion(motion_targets):
 
 
 # The longest files first: `make test` runs two xdist workers that take whole files (loadfile) in
-# collection order, so a long file collected last (test_sweep.py, alphabetically) left one worker
-# idle for minutes at the end. Longest-first keeps both busy; the order inside a file is kept.
+# collection order, so a long file collected last (test_sweep.py, ~10 min of work, is last
+# alphabetically) can leave one worker idle at the end. The order inside a file is kept.
 LONGEST_FIRST = ("test_floor.py", "test_sweep.py", "test_search.py", "test_rollout.py",
                  "test_sharding.py", "test_rolling.py", "test_evaluate.py", "test_render.py")
 
