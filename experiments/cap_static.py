@@ -5,7 +5,8 @@ the 540 block contacts touch at once. A straight robot at rest presses more (201
 E = 8.75e3 Pa), so a cap below that drops contacts and the robot sinks deeper than on the full
 field. For each (cap, E): 0.8 s at rest on the near-robot floor in MJX, against plain MuJoCo (C)
 on the full static field of real blocks; the sinkage, the contacts pressing at the end, the
-support force. CPU is fine (about 2 minutes a row on the 2-core CI machine).
+support force. CPU is fine: 1-2 minutes a row without the cap on the 2-core CI machine, up to
+9 minutes with the cap of 160 (with other jobs running; not a controlled timing).
 
     python experiments/cap_static.py --out experiments/results/cap_static.json
 """
