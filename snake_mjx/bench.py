@@ -183,11 +183,14 @@ def _profile_stages(sim, mx):
     ]
 
 
-def bench_profile(floor: str, batch: int, steps: int, solver: str = "Newton", **levers) -> dict:
+def bench_profile(floor: str, batch: int, steps: int, solver: str = "Newton", on_stage=None,
+                  **levers) -> dict:
     """Where a batched step's time goes: each prefix of the step's stages (`_profile_stages`) is
     timed on its own in a jitted scan of `steps` repetitions, after 100 scripted steps so that the
     robot stands in contact; a stage's cost is the difference between consecutive prefixes (so
-    small negative values are noise; the solver's iteration count varies with the state)."""
+    small negative values are noise; the solver's iteration count varies with the state).
+    `on_stage(result_so_far)` is called after each stage, so that a caller can keep and print the
+    stages measured before a long compile is cut off."""
     import jax
     import jax.numpy as jnp
 
@@ -203,6 +206,8 @@ def bench_profile(floor: str, batch: int, steps: int, solver: str = "Newton", **
         lambda s, t: (jax.vmap(lambda si: sim.step(mx, si, t))(s), None), st, targets)[0])(state)
     stages = _profile_stages(sim, mx)
     rows, prev_ms = [], 0.0
+    result = {"engine": "mjx-profile", "floor": floor, "batch": batch, "steps": steps,
+              **_levers(cfg), "stages": rows}
     for k in range(1, len(stages) + 1):
         prefix = [fn for _, fn in stages[:k]]
 
@@ -217,15 +222,19 @@ def bench_profile(floor: str, batch: int, steps: int, solver: str = "Newton", **
 
         run = jax.jit(lambda st, one=one: jax.lax.scan(
             lambda s, _: (jax.vmap(one)(s), None), st, None, length=steps)[0])
+        t0 = time.perf_counter()
         compiled = run.lower(state).compile()
+        compile_s = time.perf_counter() - t0
         jax.block_until_ready(compiled(state))
         t0 = time.perf_counter()
         jax.block_until_ready(compiled(state))
         ms = (time.perf_counter() - t0) / steps * 1e3
-        rows.append({"stage": stages[k - 1][0], "prefix_ms": ms, "stage_ms": ms - prev_ms})
+        rows.append({"stage": stages[k - 1][0], "prefix_ms": ms, "stage_ms": ms - prev_ms,
+                     "compile_s": compile_s})
         prev_ms = ms
-    return {"engine": "mjx-profile", "floor": floor, "batch": batch, "steps": steps,
-            **_levers(cfg), "stages": rows}
+        if on_stage is not None:
+            on_stage(result)
+    return result
 
 
 def _c_rollout_worker(args) -> float:
@@ -320,12 +329,15 @@ def main(argv=None) -> None:
 
     for floor in floors:
         if a.profile:
-            r = bench_profile(floor, a.profile, a.steps, a.solvers.split(",")[0], **levers)
-            results.append(r)
-            keep()
-            for row in r["stages"]:
+            def on_stage(r, floor=floor):
+                if not results or results[-1] is not r:
+                    results.append(r)
+                keep()
+                row = r["stages"][-1]
                 print(f"profile   {floor:5} {a.profile:6d} {row['stage']:36} {row['stage_ms']:8.3f} ms "
-                      f"(cumulative {row['prefix_ms']:.3f} ms)", flush=True)
+                      f"(cumulative {row['prefix_ms']:.3f} ms, compile {row['compile_s']:.0f} s)",
+                      flush=True)
+            bench_profile(floor, a.profile, a.steps, a.solvers.split(",")[0], on_stage, **levers)
         # the C pools first: seconds each, so a call cut off in a long MJX row still has them
         if a.rollouts and not a.no_c:
             r = bench_c_rollout(floor, a.c_duration, a.processes, a.duration)

@@ -6,9 +6,10 @@
 #             C pool running the same controller (until LIMIT s);
 #   rollouts: issue 3's 1 s soft-floor rollouts of 256 individuals (the target's generation)
 #             beside the C pool (until SOFT_UNTIL s), then the hard rollouts of 4096 alone;
-#   profile:  where a step's time goes on the GPU (`--profile 64`), hard floor then soft floor.
-# steps and rollouts ran in session 7 (docs/benchmarks.md; rollouts as the same commands inline);
-# profile has not run. The C pools run first in each stage (seconds); bench.py keeps every row it
+#   profile:  where a step's time goes on the GPU (`--profile 64`), hard floor, then the soft
+#             step at batch 64 with the contact cap of 160 and of 256 (what the cap that keeps
+#             the floor's support at rest costs, docs/results.md), then the soft floor's profile.
+# steps and rollouts ran in session 7 (docs/benchmarks.md; rollouts as the same commands inline). The C pools run first in each stage (seconds); bench.py keeps every row it
 # has measured. Stage ends are absolute times (s since the call started).
 source experiments/device/setup.sh
 bench() { local until=$1; shift
@@ -26,9 +27,13 @@ case "${1:-steps}" in
     bench ${LIMIT:-395} --floors hard --solvers Newton --rollouts 4096 --duration 30 --no-c \
       --batches '' --out $OUT/bench_hard_rollouts30_4096.json ;;
   profile)
-    bench ${HARD_UNTIL:-250} --floors hard --solvers Newton --profile 64 --steps 200 --batches '' \
+    bench ${HARD_UNTIL:-150} --floors hard --solvers Newton --profile 64 --steps 200 --batches '' \
       --no-c --out $OUT/bench_hard_profile64.json
-    bench ${LIMIT:-585} --floors soft --solvers Newton --max-contact-points 160 --profile 64 \
+    for cap in 160 256; do
+      bench $(( ${CAP_UNTIL:-300} - (cap == 160 ? 75 : 0) )) --floors soft --solvers Newton \
+        --max-contact-points $cap --batches 64 --steps 10 --no-c --out $OUT/bench_soft_cap${cap}_step64.json
+    done
+    bench ${LIMIT:-540} --floors soft --solvers Newton --max-contact-points 160 --profile 64 \
       --steps 20 --batches '' --no-c --out $OUT/bench_soft_profile64.json ;;
   *) echo "usage: call_bench.sh steps|rollouts|profile" >&2; exit 2 ;;
 esac
