@@ -10,7 +10,8 @@ joints at 0 and a steady spin), and writes them as JSON.
 
 On the hard floor with feedback on, two simulators part ways within a fraction of a second (the
 rigid chain's contact forces are nearly indeterminate; README "Known limits"), so compare the
-distribution over runs, not run by run.
+distribution over runs, not run by run. A run in which MuJoCo went unstable (and would have
+reset itself to the start) is recorded as diverged, with no f.
 
     python experiments/check_in_c.py --params experiments/results/search_hard/run_2/best.json \\
         --label beta --duration 5 --out experiments/results/check_in_c_beta_hard.json
@@ -64,7 +65,7 @@ def main(argv=None) -> int:
     from snake_mjx import plots
     from snake_mjx.config import CPGConfig, ModelConfig, ObjectiveConfig
     from snake_mjx.objective import power, score
-    from snake_mjx.reference import cpg_rollout_c
+    from snake_mjx.reference import Diverged, cpg_rollout_c
     from snake_mjx.sim import Simulator
 
     cfg = ModelConfig(floor=FloorConfig(kind="hard", condim=a.condim, rolling_friction=a.rolling_friction))
@@ -89,8 +90,14 @@ def main(argv=None) -> int:
             if len(per_step) % LINKS_EVERY == 0:
                 links.append(d.xipos[lay.link_body].copy())
 
-        com, tau, com0 = cpg_rollout_c(cfg, sim.mj_model, lay, params, key, CPGConfig(),
-                                       n_settle, n_steps, feedback=not a.no_feedback, on_step=observe)
+        try:
+            com, tau, com0 = cpg_rollout_c(cfg, sim.mj_model, lay, params, key, CPGConfig(),
+                                           n_settle, n_steps, feedback=not a.no_feedback, on_step=observe)
+        except Diverged as e:  # MuJoCo reset the run: no f (MJX would score it inf)
+            runs.append({"run": r, "diverged_at_s": e.time_s, "f": None, "error": str(e),
+                         "seconds": time.perf_counter() - t0})
+            print(f"run {r}: C diverged: {e}", flush=True)
+            continue
         late, links = np.array(per_step[-last_s:]), np.array(links)
         # direction of travel against the body's mean axis (tail -> head, averaged over the run):
         # ~0 deg crawls along the body (undulation), towards 90 deg sideways (sidewinding, rolling)

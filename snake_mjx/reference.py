@@ -82,15 +82,36 @@ def tactile_c(m: mujoco.MjModel, d: mujoco.MjData, layout: Layout) -> np.ndarray
     return np.hypot(local[:, 1], local[:, 2])
 
 
+_RESET_WARNINGS = {mujoco.mjtWarning.mjWARN_BADQPOS: "position", mujoco.mjtWarning.mjWARN_BADQVEL: "velocity",
+                   mujoco.mjtWarning.mjWARN_BADQACC: "acceleration"}
+
+
+class Diverged(RuntimeError):
+    """Plain MuJoCo found a non-finite or huge position, velocity or acceleration and reset the
+    simulation to its initial state (its automatic reset, warnings mjWARN_BADQPOS/QVEL/QACC).
+    Going on would measure a run that silently restarted from the origin, so the reference stops
+    instead (MJX's rollout flags the same event as `diverged`, f = inf)."""
+
+    def __init__(self, time_s: float, what: str, dof: int):
+        super().__init__(f"plain MuJoCo went unstable at t = {time_s:.3f} s (bad {what} at dof {dof}) "
+                         f"and reset the simulation")
+        self.time_s, self.what, self.dof = time_s, what, dof
+
+
 def servo_step_c(cfg: ModelConfig, layout: Layout, m: mujoco.MjModel, d: mujoco.MjData,
                  joint_target: np.ndarray) -> None:
-    """The same servo law as `Simulator.servo_velocity`, then one mj_step."""
+    """The same servo law as `Simulator.servo_velocity`, then one mj_step; raises `Diverged`
+    where MuJoCo reset an unstable simulation in that step."""
     rob, servo = cfg.robot, cfg.servo
     target = np.clip(joint_target, -rob.joint_range, rob.joint_range)
     err = target - d.qpos[layout.joint_qpos]
     d.qvel[layout.servo_ref_dof] = np.clip(servo.p_gain * err / servo.control_dt,
                                            -rob.max_speed, rob.max_speed)
+    time_s, before = d.time, {w: d.warning[w].number for w in _RESET_WARNINGS}
     mujoco.mj_step(m, d)
+    for w, what in _RESET_WARNINGS.items():
+        if d.warning[w].number > before[w]:
+            raise Diverged(time_s, what, int(d.warning[w].lastinfo))
 
 
 def run_targets_c(cfg: ModelConfig, targets, **extent):

@@ -7,7 +7,7 @@ import pytest
 
 from snake_mjx.config import CPGConfig, ObjectiveConfig
 from snake_mjx.ga import GENE_HIGH, GENE_LOW
-from snake_mjx.reference import cpg_rollout_c
+from snake_mjx.reference import Diverged, cpg_rollout_c, servo_step_c
 from snake_mjx.rollout import Rollout
 from test_cpg import load_params
 
@@ -85,6 +85,20 @@ def test_hard_floor_cpg_rollout_matches_plain_mujoco(hard, hard_rollout):
     assert path > 0.05
     assert np.linalg.norm(com[:, :2] - com_c[:, :2], axis=1).max() < 0.10 * path
     np.testing.assert_allclose(np.asarray(score.com_start), com0_c, atol=1e-4)
+
+
+def test_plain_mujoco_reset_is_an_error_not_a_restart(hard):
+    """MuJoCo resets a simulation whose acceleration is not finite and carries on from the
+    start; the C reference must stop there (a check_in_c run that restarted from the origin
+    was measured as 2.2 m of travel), and a healthy step must pass."""
+    import mujoco
+
+    m, lay = hard.sim.mj_model, hard.sim.layout
+    d = mujoco.MjData(m)
+    servo_step_c(hard.cfg, lay, m, d, np.zeros(lay.n_joints))  # finite: no error
+    d.qpos[lay.root_qpos] = np.nan  # the base's x
+    with pytest.raises(Diverged, match="unstable"):
+        servo_step_c(hard.cfg, lay, m, d, np.zeros(lay.n_joints))
 
 
 def test_feedback_off_ignores_sensor_weights(hard_rollout):
