@@ -53,28 +53,39 @@ def histories(folder: Path) -> dict[str, np.ndarray]:
     return out
 
 
+# The searches of issue 5 (experiments/results/search_NAME) and what each is, for Figure 11 and
+# Table 1: the paper's two floors, then the hard floor with rolling friction (docs/results.md,
+# claim 1) at the search horizons we could afford and at the paper's T = 30 s.
+SEARCHES = (("soft", "soft floor"), ("hard", "hard floor"), ("hard_rolling", "hard floor, rolling friction"),
+            ("hard_rolling_T30", "hard floor, rolling friction, T = 30 s"))
+
+
 def fig11(results: Path, figures: Path) -> Path:
-    """Best f over generations per floor: mean over seeds, band = min..max over seeds."""
+    """Left: best f so far over generations per search (mean over seeds, band = min..max over
+    seeds). Right: the population's mean f, on a log axis (an individual that stands still
+    scores A/V in the millions), so that the left panel's scale shows the best."""
     plt = _plt()
-    fig, ax = plt.subplots(figsize=(6, 4), dpi=120)
-    searches = (("soft", "soft floor"), ("hard", "hard floor"), ("hard_rolling", "hard floor, rolling friction"))
-    for i, (floor, what) in enumerate(searches):
+    fig, (ax, ax_mean) = plt.subplots(1, 2, figsize=(11, 4), dpi=120)
+    for i, (floor, what) in enumerate(SEARCHES):
         hs = histories(results / f"search_{floor}")
         if not hs:
             continue
         n = min(len(h) for h in hs.values())
         best = np.stack([np.minimum.accumulate(h[:n, 1]) for h in hs.values()])  # best so far
         gen = np.arange(1, n + 1)
-        ax.plot(gen, best.mean(0), color=f"C{i}", label=f"{what}: best so far, mean of {len(hs)} seeds")
+        ax.plot(gen, best.mean(0), color=f"C{i}", label=f"{what} ({len(hs)} seeds)")
         ax.fill_between(gen, best.min(0), best.max(0), color=f"C{i}", alpha=0.2)
         mean_f = np.stack([h[:n, 2] for h in hs.values()])
-        ax.plot(gen, mean_f.mean(0), color=f"C{i}", ls=":", lw=1, label=f"{what}: population mean f")
-    ax.set_yscale("log")
-    ax.set_xlabel("generation")
-    ax.set_ylabel("f = A/V + B P")
-    ax.grid(True, which="both", alpha=0.3)
+        ax_mean.plot(gen, mean_f.mean(0), color=f"C{i}", label=what)
+    ax.set_ylabel("best f so far = A/V + B P (search horizon)")
+    ax.set_title("Figure 11: best f over generations", fontsize=10)
     ax.legend(fontsize=7)
-    ax.set_title("Figure 11: objective over generations")
+    ax_mean.set_yscale("log")
+    ax_mean.set_ylabel("population mean f (mean over seeds)")
+    ax_mean.set_title("the population's mean f", fontsize=10)
+    for a in (ax, ax_mean):
+        a.set_xlabel("generation")
+        a.grid(True, which="both", alpha=0.3)
     return save(fig, figures / "fig11_convergence.png")
 
 
@@ -153,22 +164,47 @@ def fig12_13(results: Path, figures: Path) -> Path | None:
 
 
 def table1(results: Path) -> str:
+    """The paper's Table 1 beside the best (smallest f over seeds) of each of our searches."""
     paper = {f: json.loads((ROOT / "experiments" / "params" / f"table1_{f}.json").read_text())
              for f in ("soft", "hard")}
     ours = {}
-    for floor in ("soft", "hard"):
-        recs = [json.loads(p.read_text()) for p in sorted((results / f"search_{floor}").glob("run_*/best.json"))]
+    for name, _ in SEARCHES:
+        recs = [json.loads(p.read_text()) for p in sorted((results / f"search_{name}").glob("run_*/best.json"))]
         if recs:
-            ours[floor] = min(recs, key=lambda r: r["f"])
-    head = "| parameter | paper, soft (alpha) | ours, soft | paper, hard (beta) | ours, hard |\n| --- | ---: | ---: | ---: | ---: |\n"
+            ours[name] = min(recs, key=lambda r: r["f"])
+    # paper soft, ours soft, paper hard, then every hard search of ours
+    cols = [("paper, soft (alpha)", paper["soft"]), ("ours, soft", ours.get("soft")),
+            ("paper, hard (beta)", paper["hard"])] + [
+        (f"ours, {what.replace('floor, ', '')}", ours.get(name)) for name, what in SEARCHES[1:]]
+    head = ("| parameter | " + " | ".join(c for c, _ in cols) + " |\n| --- |" + " ---: |" * len(cols) + "\n")
     lines = []
     for k in PARAM_NAMES:
-        cell = lambda floor: f"{ours[floor][k]:.4f}" if floor in ours else "-"  # noqa: E731
-        lines.append(f"| {k} | {paper['soft'][k]:.4f} | {cell('soft')} | {paper['hard'][k]:.4f} | {cell('hard')} |")
+        lines.append(f"| {k} | " + " | ".join(f"{rec[k]:.4f}" if rec else "-" for _, rec in cols) + " |")
     for k in ("f", "V", "P", "generation"):
-        cell = lambda floor: (f"{ours[floor][k]:.4g}" if floor in ours else "-")  # noqa: E731
-        lines.append(f"| {k} (our best, search horizon) | | {cell('soft')} | | {cell('hard')} |")
+        cells = ["" if c.startswith("paper") else (f"{rec[k]:.4g}" if rec else "-") for c, rec in cols]
+        lines.append(f"| {k} (our best, search horizon) | " + " | ".join(cells) + " |")
     return head + "\n".join(lines)
+
+
+def c_checks_md(results: Path) -> str:
+    """Every plain-MuJoCo re-run of a parameter set (experiments/check_in_c.py's JSON files):
+    f over its runs, how many moved, how many MuJoCo found unstable (no f)."""
+    head = ("| parameters | file | T (s) | contacts | f per run | f (mean ± sd; median) | moved | diverged |\n"
+            "| --- | --- | ---: | --- | --- | ---: | ---: | ---: |\n")
+    lines = []
+    for path in sorted(results.glob("check_in_c_*.json")):
+        d = json.loads(path.read_text())
+        c = d["contacts"]
+        ok = [r for r in d["runs"] if r.get("f") is not None]
+        f = np.array([r["f"] for r in ok])
+        per_run = ", ".join(f"{r['f']:.4g}" if r.get("f") is not None else "diverged" for r in d["runs"])
+        summary = f"{f.mean():.4g} ± {f.std():.3g}; {np.median(f):.4g}" if ok else "-"
+        contacts = f"condim {c['condim']}" + (f", rolling {c['rolling_friction']:g} m" if c["condim"] == 6 else "")
+        moved = sum(r["displacement"] > MOVED_M for r in ok)
+        label = (d.get("label") or Path(d["params"]).stem) + ("" if d.get("feedback", True) else " (no feedback)")
+        lines.append(f"| {label} | `{path.stem}` | {d['duration']:g} | {contacts} | {per_run} | {summary} | "
+                     f"{moved}/{len(d['runs'])} | {len(d['runs']) - len(ok)} |")
+    return head + "\n".join(lines) + f"\n\nmean ± standard deviation over the runs that did not diverge; moved: |d| > {MOVED_M} m in T."
 
 
 def validation_md(stats: dict, names: list[str]) -> str:
@@ -379,7 +415,7 @@ def main(argv=None) -> int:
     a = p.parse_args(argv)
     a.figures.mkdir(parents=True, exist_ok=True)
     written = [fig11(a.results, a.figures)]
-    blocks = {"table1": table1(a.results)}
+    blocks = {"table1": table1(a.results), "c_checks": c_checks_md(a.results)}
     val = a.results / "validation.csv"
     if val.exists():
         stats = validation_table(read_csv(val))

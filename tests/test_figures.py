@@ -57,6 +57,12 @@ def make_fixture(results: Path, rng) -> dict:
                   + ("," + ",".join(f"{x:.3f}" for x in rng.uniform(-1, 2, 10)) if params else "")
                   for k, E, mu in floors]
         (results / name / "sweep.csv").write_text("\n".join(lines) + "\n")
+    # a plain-MuJoCo re-run (experiments/check_in_c.py), one of its runs diverged
+    runs = [{"run": r, "f": 900.0 + r, "displacement": 1.0} for r in range(2)] + [
+        {"run": 2, "f": None, "diverged_at_s": 9.8}]
+    (results / "check_in_c_fixture.json").write_text(json.dumps(
+        {"params": "x.json", "label": "fixture gait", "floor": "hard", "feedback": True, "duration": 30.0,
+         "contacts": {"condim": 6, "torsional_friction": 0.0, "rolling_friction": 1e-3}, "runs": runs}))
     lp = np.cumsum(rng.normal(0, 0.01, (40, 15, 3)), 0)
     np.savez(results / "top_view_traces.npz", dt=np.float32(0.05),
              **{"soft/before search": lp, "soft/alpha": lp, "hard/before search": lp, "hard/beta": lp})
@@ -78,6 +84,8 @@ def test_figures_regenerate_from_results_alone(tmp_path):
     assert f"{soft_best['W_t-p']:.4f}" in text  # Table 1 holds the best soft seed's value
     assert "| alpha' |" in text and "| paper beta |" in text
     assert "| 3 | hard | paper beta | " in text  # the claims table, one row per comparison
+    # the C re-runs: the diverged run is counted and left out of the mean
+    assert "| fixture gait | `check_in_c_fixture` | 30 | condim 6, rolling 0.001 m | 900, 901, diverged | 900.5 ± 0.5; 900.5 | 2/3 | 1 |" in text
     block = text.split("<!-- BEGIN generated:sweeps -->")[1].split("<!-- END generated:sweeps -->")[0]
     sweep_rows = [line for line in block.splitlines() if line.startswith(("| 1,000 |", "| 100,000 |", "| hard |"))]
     assert len(sweep_rows) == 3 and all(line.count("|") == 5 for line in sweep_rows)  # E, search, 2 series
