@@ -9,6 +9,7 @@ support force. CPU is fine: 1-2 minutes a row without the cap on the 2-core CI m
 9 minutes with the cap of 160 (with other jobs running; not a controlled timing).
 
     python experiments/cap_static.py --out experiments/results/cap_static.json
+    python experiments/cap_static.py --rows 256:1e3,384:1e3   # only these; the others are kept
 """
 
 from __future__ import annotations
@@ -28,7 +29,7 @@ from snake_mjx.reference import run_targets_c
 from snake_mjx.sim import ChunkRunner, Simulator
 
 REST_STEPS = 400  # 0.8 s at dt = 2 ms: blocks (12 ms) and robot at rest long before
-ROWS = [(0, 8.75e3), (160, 8.75e3), (256, 8.75e3), (0, 1e3), (160, 1e3)]
+ROWS = [(0, 8.75e3), (160, 8.75e3), (256, 8.75e3), (0, 1e3), (160, 1e3), (256, 1e3), (384, 1e3)]
 
 
 def sinkage(cfg: ModelConfig, com_z: float) -> float:
@@ -51,9 +52,13 @@ def mjx_at_rest(cap: int, E: float) -> dict:
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--out", default="experiments/results/cap_static.json")
+    p.add_argument("--rows", default="", help="CAP:E,... to run only these, keeping --out's other rows")
     a = p.parse_args(argv)
-    rows, reference = [], {}
-    for cap, E in ROWS:
+    todo = [(int(c), float(e)) for c, e in (x.split(":") for x in a.rows.split(",") if x)] or ROWS
+    rows = [r for r in (json.loads(Path(a.out).read_text()) if a.rows and Path(a.out).exists() else [])
+            if (r["cap"], r["E"]) not in todo]
+    reference = {r["E"]: r["full_field_sinkage_m"] for r in rows}
+    for cap, E in todo:
         if E not in reference:
             cfg = ModelConfig(floor=FloorConfig(youngs_modulus=E))
             com, *_ = run_targets_c(cfg, np.zeros((REST_STEPS, 14), np.float32))
@@ -62,6 +67,7 @@ def main(argv=None) -> int:
         row["full_field_sinkage_m"] = reference[E]
         row["sinkage_error"] = row["sinkage_m"] / reference[E] - 1
         rows.append(row)
+        rows.sort(key=lambda r: (-r["E"], r["cap"]))
         print(json.dumps(row), flush=True)
         Path(a.out).parent.mkdir(parents=True, exist_ok=True)
         Path(a.out).write_text(json.dumps(rows, indent=2) + "\n")

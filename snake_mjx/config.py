@@ -176,7 +176,8 @@ class SimConfig:
     # 0 disables MJX's contact cap (every pair's contact is kept). A cap keeps the deepest contacts
     # of a condim group, the ground plane's included: below the number pressing at once it drops
     # support (160: a straight robot at rest sinks 50% deeper at 8.75e3 Pa and into the ground at
-    # 1e3 Pa; 256 matches the full field at 8.75e3; experiments/results/cap_static.json).
+    # 1e3 Pa; 256 matches the full field at 8.75e3 but sinks 7% deeper at 1e3; 384 matches both;
+    # experiments/results/cap_static.json).
     max_contact_points: int = 0
 
     def __post_init__(self):

@@ -35,8 +35,8 @@ class Simulator:
                 f"max_contact_points = {cfg.sim.max_contact_points} on the soft floor: MJX keeps only "
                 "the deepest contacts, the ground's included, so whenever more press at once the "
                 "robot loses support (at rest: 201 at E = 8.75e3 Pa, 371 at 1e3; a cap of 160 sinks "
-                "it 50% deeper at 8.75e3 and into the ground at 1e3, experiments/results/"
-                "cap_static.json). 0 keeps every contact.", UserWarning, stacklevel=2)
+                "it 50% deeper at 8.75e3 and into the ground at 1e3, 256 sinks it 7% deeper at 1e3, "
+                "384 matches both; experiments/results/cap_static.json). 0 keeps every contact.", UserWarning, stacklevel=2)
         self.cfg = cfg
         self.mj_model, self.layout = build_model(cfg)
         self.mx = mjx.put_model(self.mj_model, impl="jax")
