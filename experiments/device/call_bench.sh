@@ -1,16 +1,20 @@
 # The benchmark calls for issues 2 and 3 (all under the package's full float32), one device call
-# each (`bash experiments/device/call_bench.sh steps|rollouts|profile`, carry .whl):
+# each (`bash experiments/device/call_bench.sh steps|rollouts|profile|caps`, carry .whl):
 #   steps:    issue 2's soft-floor step with the contact cap at batches 1024 and 8192 beside the
 #             16-core plain-MuJoCo pool on the full static field (until SOFT_UNTIL s), then
 #             issue 3's full T = 30 s hard-floor rollouts of 1024 and 4096 individuals beside the
 #             C pool running the same controller (until LIMIT s);
 #   rollouts: issue 3's 1 s soft-floor rollouts of 256 individuals (the target's generation)
 #             beside the C pool (until SOFT_UNTIL s), then the hard rollouts of 4096 alone;
-#   profile:  where a step's time goes on the GPU (`--profile 64`), hard floor, then the soft
-#             step at batch 64 with the contact cap of 160 and of 256 (what the cap that keeps
-#             the floor's support at rest costs, docs/results.md), then the soft floor's profile.
-# steps and rollouts ran in session 7 (docs/benchmarks.md; rollouts as the same commands inline). The C pools run first in each stage (seconds); bench.py keeps every row it
-# has measured. Stage ends are absolute times (s since the call started).
+#   profile:  where a step's time goes on the GPU (`--profile 64`), hard floor, then soft floor
+#             (session 8 on an H100: the hard profile needs ~170 s for its 7 compiles and lost its
+#             last stage at 150 s; the soft one measured 3 of 7 stages in 240 s);
+#   caps:     the soft step at batch 64 with the contact caps 160, 256 and 384 (what the caps that
+#             keep the floor's support at rest cost, docs/results.md; 75 s a cap was too short in
+#             session 8: import, model and compile take longer).
+# steps and rollouts ran in session 7 (docs/benchmarks.md; rollouts as the same commands inline).
+# The C pools run first in each stage (seconds); bench.py keeps every row it has measured. Stage
+# ends are absolute times (s since the call started).
 source experiments/device/setup.sh
 bench() { local until=$1; shift
   timeout $(( until - SECONDS )) python3 -m snake_mjx.bench "$@" 2>&1 | q
@@ -27,13 +31,16 @@ case "${1:-steps}" in
     bench ${LIMIT:-395} --floors hard --solvers Newton --rollouts 4096 --duration 30 --no-c \
       --batches '' --out $OUT/bench_hard_rollouts30_4096.json ;;
   profile)
-    bench ${HARD_UNTIL:-150} --floors hard --solvers Newton --profile 64 --steps 200 --batches '' \
+    bench ${HARD_UNTIL:-200} --floors hard --solvers Newton --profile 64 --steps 200 --batches '' \
       --no-c --out $OUT/bench_hard_profile64.json
-    for cap in 160 256; do
-      bench $(( ${CAP_UNTIL:-300} - (cap == 160 ? 75 : 0) )) --floors soft --solvers Newton \
-        --max-contact-points $cap --batches 64 --steps 10 --no-c --out $OUT/bench_soft_cap${cap}_step64.json
-    done
-    bench ${LIMIT:-540} --floors soft --solvers Newton --max-contact-points 160 --profile 64 \
+    bench ${LIMIT:-585} --floors soft --solvers Newton --max-contact-points 160 --profile 64 \
       --steps 20 --batches '' --no-c --out $OUT/bench_soft_profile64.json ;;
-  *) echo "usage: call_bench.sh steps|rollouts|profile" >&2; exit 2 ;;
+  caps)
+    until=0
+    for cap in 160 256 384; do
+      until=$(( until + ${CAP_S:-190} ))
+      bench $until --floors soft --solvers Newton --max-contact-points $cap --batches 64 --steps 10 \
+        --no-c --out $OUT/bench_soft_cap${cap}_step64.json
+    done ;;
+  *) echo "usage: call_bench.sh steps|rollouts|profile|caps" >&2; exit 2 ;;
 esac
