@@ -89,6 +89,9 @@ def fig11(results: Path, figures: Path) -> Path:
     return save(fig, figures / "fig11_convergence.png")
 
 
+# validate.py runs on one floor of another search: (folder under results, results.md block)
+EXTRA_VALIDATIONS = (("validation_hard_rolling_T30", "validation_hard_rolling_T30"),)
+
 MOVED_M = 0.05  # |d| over T above which a run counts as having moved (table's "moved" column)
 
 
@@ -207,14 +210,13 @@ def c_checks_md(results: Path) -> str:
     return head + "\n".join(lines) + f"\n\nmean ± standard deviation over the runs that did not diverge; moved: |d| > {MOVED_M} m in T."
 
 
-def validation_md(stats: dict, names: list[str]) -> str:
-    head = ("| parameters | f on soft | median f | moved | V on soft (m/s) | P on soft (W) "
-            "| f on hard | median f | moved | V on hard (m/s) | P on hard (W) |\n"
-            "| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |\n")
+def validation_md(stats: dict, names: list[str], floors=("soft", "hard")) -> str:
+    head = ("| parameters | " + " | ".join(f"f on {fl} | median f | moved | V on {fl} (m/s) | P on {fl} (W)"
+                                          for fl in floors) + " |\n| --- |" + " ---: |" * (5 * len(floors)) + "\n")
     lines = []
     for n in names:
         cells = []
-        for floor in ("soft", "hard"):
+        for floor in floors:
             s = stats.get((n, floor))
             if not s:
                 cells += ["-"] * 5
@@ -431,6 +433,14 @@ def main(argv=None) -> int:
                              f"Figure 14 with the paper's Table 1 parameters in our simulator ({how})"))
         blocks["validation"] = validation_md(stats, ours + paper + ["before search"])
         blocks["claims"] = claims_md(stats)
+    # the matrix again on one floor of another search (validate.py --floors hard --hard ...)
+    for folder, block in EXTRA_VALIDATIONS:
+        val = a.results / folder / "validation.csv"
+        if val.exists():
+            stats = validation_table(read_csv(val))
+            blocks[block] = validation_md(stats, ["alpha", "alpha'", "beta", "beta'", "paper alpha", "paper alpha'",
+                                                  "paper beta", "paper beta'", "before search"],
+                                          sorted({fl for _, fl in stats}))
     t = fig12_13(a.results, a.figures)
     if t:
         written.append(t)

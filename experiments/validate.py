@@ -8,6 +8,10 @@ hard floor, T = 30 s (the paper's). One batched device call per floor. Also keep
 individual of seed 0's initial population) and after it (alpha, beta), on their floors.
 
     python experiments/validate.py --soft experiments/results/search_soft --hard experiments/results/search_hard
+
+`--floors hard` runs one floor only (each floor is the floor of its search's config.toml, so
+`--hard experiments/results/search_hard_rolling_T30` validates on the hard floor with rolling
+friction); "before search" is then the first individual of that floor's search.
 """
 
 from __future__ import annotations
@@ -60,7 +64,11 @@ def main(argv=None) -> int:
     p.add_argument("--runs", type=int, default=5)
     p.add_argument("--duration", type=float, default=30.0)
     p.add_argument("--out", type=Path, default=RESULTS)
+    p.add_argument("--floors", default="hard,soft", help="which floors to run, in order (hard is the quick one)")
     a = p.parse_args(argv)
+    floors = [f for f in a.floors.split(",") if f]
+    if not floors or set(floors) - {"hard", "soft"}:
+        p.error(f"--floors: a comma-separated subset of hard,soft, got {a.floors!r}")
     import jax
     import jax.numpy as jnp
 
@@ -73,7 +81,7 @@ def main(argv=None) -> int:
     beta, beta_rec = best_of(a.hard)
     sets = {"alpha": alpha, "beta": beta, "paper alpha": load_params(PAPER / "table1_soft.json"),
             "paper beta": load_params(PAPER / "table1_hard.json"),
-            "before search": initial_individual(soft_cfg)}
+            "before search": initial_individual(soft_cfg if "soft" in floors else hard_cfg)}
     conditions = [(name, fb) for name in sets for fb in (True, False) if fb or name != "before search"]
     label = lambda name, fb: name if fb else name.replace("alpha", "alpha'").replace("beta", "beta'")  # noqa: E731
     rows, traces = [], {}
@@ -89,10 +97,12 @@ def main(argv=None) -> int:
             {k: params_to_dict(v) for k, v in sets.items()}, indent=2) + "\n")
         (a.out / "validation_sources.json").write_text(json.dumps(
             {"alpha": alpha_rec, "beta": beta_rec, "duration": a.duration, "runs": a.runs,
-             "device": str(jax.devices()[0].device_kind),
+             "device": str(jax.devices()[0].device_kind), "floors": floors,
+             "searches": {"soft": str(a.soft), "hard": str(a.hard)},
              "matmul_precision": str(jax.config.jax_default_matmul_precision)}, indent=2) + "\n")
 
-    for floor, cfg in (("hard", hard_cfg), ("soft", soft_cfg)):  # the quick one first
+    for floor in floors:
+        cfg = {"hard": hard_cfg, "soft": soft_cfg}[floor]
         cfg = dataclasses.replace(cfg, objective=dataclasses.replace(cfg.objective, duration=a.duration))
         ro = Rollout(Simulator(cfg.model), cfg.cpg, cfg.objective)
         if len({len(v) for v in sets.values()}) > 1:  # a set with searched internal genes

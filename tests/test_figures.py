@@ -57,6 +57,14 @@ def make_fixture(results: Path, rng) -> dict:
                   + ("," + ",".join(f"{x:.3f}" for x in rng.uniform(-1, 2, 10)) if params else "")
                   for k, E, mu in floors]
         (results / name / "sweep.csv").write_text("\n".join(lines) + "\n")
+    # the matrix on the hard floor alone, from another search (validate.py --floors hard)
+    (results / "validation_hard_rolling_T30").mkdir()
+    with open(results / "validation_hard_rolling_T30" / "validation.csv", "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["params", "feedback", "floor", "run", "f", "V", "P", "displacement", "diverged"])
+        for n in names:
+            for r in range(2):
+                w.writerow([n, "'" not in n, "hard", r, 1000.0 + r, 0.1, 500.0, 3.0, r == 1 and n == "beta"])
     # a plain-MuJoCo re-run (experiments/check_in_c.py), one of its runs diverged
     runs = [{"run": r, "f": 900.0 + r, "displacement": 1.0} for r in range(2)] + [
         {"run": 2, "f": None, "diverged_at_s": 9.8}]
@@ -84,6 +92,8 @@ def test_figures_regenerate_from_results_alone(tmp_path):
     assert f"{soft_best['W_t-p']:.4f}" in text  # Table 1 holds the best soft seed's value
     assert "| alpha' |" in text and "| paper beta |" in text
     assert "| 3 | hard | paper beta | " in text  # the claims table, one row per comparison
+    block = text.split("<!-- BEGIN generated:validation_hard_rolling_T30 -->")[1].split("<!-- END")[0]
+    assert "f on soft" not in block and "| beta | 1000.0 ± 0.0 | 1000.0 | 1/1 |" in block  # hard only
     # the C re-runs: the diverged run is counted and left out of the mean
     assert "| fixture gait | `check_in_c_fixture` | 30 | condim 6, rolling 0.001 m | 900, 901, diverged | 900.5 ± 0.5; 900.5 | 2/3 | 1 |" in text
     block = text.split("<!-- BEGIN generated:sweeps -->")[1].split("<!-- END generated:sweeps -->")[0]
