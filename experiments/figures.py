@@ -90,7 +90,9 @@ def fig11(results: Path, figures: Path) -> Path:
 
 
 # validate.py runs on one floor of another search: (folder under results, results.md block)
-EXTRA_VALIDATIONS = (("validation_hard_rolling_T30", "validation_hard_rolling_T30"),)
+EXTRA_VALIDATIONS = (("validation_hard_rolling_T30", "validation_hard_rolling_T30",
+                      "MJX, hard floor with rolling friction, T = 30 s"),
+                     ("validation_hard_T30", "validation_hard_T30", "MJX, hard floor (condim 3), T = 30 s"))
 
 MOVED_M = 0.05  # |d| over T above which a run counts as having moved (table's "moved" column)
 
@@ -141,18 +143,22 @@ def fig14(stats: dict, names: list[str], path: Path, title: str) -> Path:
     return save(fig, path)
 
 
-def fig12_13(results: Path, figures: Path) -> Path | None:
-    f = results / "top_view_traces.npz"
-    if not f.exists():
+FIG12_13_PANELS = [("soft/before search", "soft floor, before the search"),
+                   ("soft/alpha", "soft floor, after (alpha)"),
+                   ("hard/before search", "hard floor, before the search"), ("hard/beta", "hard floor, after (beta)")]
+
+
+def fig12_13(traces: Path, path: Path, panels=FIG12_13_PANELS, what: str = "") -> Path | None:
+    """Top views of run 0 of each panel's condition (validate.py's top_view_traces.npz), two a row."""
+    if not traces.exists():
         return None
-    data = np.load(f)
+    data = np.load(traces)
     dt = float(data["dt"])
-    panels = [("soft/before search", "soft floor, before the search"), ("soft/alpha", "soft floor, after (alpha)"),
-              ("hard/before search", "hard floor, before the search"), ("hard/beta", "hard floor, after (beta)")]
     from snake_mjx.plots import draw_top_view
 
     plt = _plt()
-    fig, axes = plt.subplots(2, 2, figsize=(10, 8.5), dpi=110)
+    n_rows = (len(panels) + 1) // 2
+    fig, axes = plt.subplots(n_rows, 2, figsize=(10, 4.25 * n_rows), dpi=110, squeeze=False)
     for ax, (key, title) in zip(axes.ravel(), panels):
         if key not in data:
             ax.axis("off")
@@ -162,8 +168,8 @@ def fig12_13(results: Path, figures: Path) -> Path | None:
         com = lp.mean(1)
         d = np.linalg.norm(com[-1, :2] - com[0, :2])
         ax.set_title(f"{title}: {d:.2f} m in {len(lp) * dt:.0f} s", fontsize=9)
-    fig.suptitle("Figures 12-13: links seen from above every 2 s (colour: time)", fontsize=10)
-    return save(fig, figures / "fig12_13_top_views.png")
+    fig.suptitle(f"Figures 12-13{what}: links seen from above every 2 s (colour: time)", fontsize=10)
+    return save(fig, path)
 
 
 def table1(results: Path) -> str:
@@ -434,14 +440,18 @@ def main(argv=None) -> int:
         blocks["validation"] = validation_md(stats, ours + paper + ["before search"])
         blocks["claims"] = claims_md(stats)
     # the matrix again on one floor of another search (validate.py --floors hard --hard ...)
-    for folder, block in EXTRA_VALIDATIONS:
+    for folder, block, what in EXTRA_VALIDATIONS:
         val = a.results / folder / "validation.csv"
+        t = fig12_13(a.results / folder / "top_view_traces.npz", a.figures / f"fig12_13_{folder}.png",
+                     FIG12_13_PANELS[2:], f", {what}")
+        if t:
+            written.append(t)
         if val.exists():
             stats = validation_table(read_csv(val))
             blocks[block] = validation_md(stats, ["alpha", "alpha'", "beta", "beta'", "paper alpha", "paper alpha'",
                                                   "paper beta", "paper beta'", "before search"],
                                           sorted({fl for _, fl in stats}))
-    t = fig12_13(a.results, a.figures)
+    t = fig12_13(a.results / "top_view_traces.npz", a.figures / "fig12_13_top_views.png")
     if t:
         written.append(t)
     for t in (fig_sweep(a.results, a.figures), fig_sweep_params(a.results, a.figures)):

@@ -74,6 +74,8 @@ def make_fixture(results: Path, rng) -> dict:
     lp = np.cumsum(rng.normal(0, 0.01, (40, 15, 3)), 0)
     np.savez(results / "top_view_traces.npz", dt=np.float32(0.05),
              **{"soft/before search": lp, "soft/alpha": lp, "hard/before search": lp, "hard/beta": lp})
+    np.savez(results / "validation_hard_rolling_T30" / "top_view_traces.npz", dt=np.float32(0.05),
+             **{"hard/before search": lp, "hard/beta": lp})
     return bests
 
 
@@ -85,7 +87,8 @@ def test_figures_regenerate_from_results_alone(tmp_path):
     shutil.copy(ROOT / "docs" / "results.md", doc)
     assert load_figures().main(["--results", str(results), "--figures", str(figures), "--doc", str(doc)]) == 0
     for name in ("fig11_convergence.png", "fig14_validation_ours.png", "fig14_validation_paper.png",
-                 "fig12_13_top_views.png", "sweep_compare.png", "sweep_search/sweep_params.png"):
+                 "fig12_13_top_views.png", "sweep_compare.png", "sweep_search/sweep_params.png",
+                 "fig12_13_validation_hard_rolling_T30.png"):
         assert (figures / name).stat().st_size > 5000, name
     text = doc.read_text()
     soft_best = min((bests[("soft", s)] for s in (0, 1)), key=lambda r: r["f"])
