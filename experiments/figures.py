@@ -89,10 +89,10 @@ def fig11(results: Path, figures: Path) -> Path:
     return save(fig, figures / "fig11_convergence.png")
 
 
-# validate.py runs on one floor of another search: (folder under results, results.md block)
-EXTRA_VALIDATIONS = (("validation_hard_rolling_T30", "validation_hard_rolling_T30",
-                      "MJX, hard floor with rolling friction, T = 30 s"),
-                     ("validation_hard_T30", "validation_hard_T30", "MJX, hard floor (condim 3), T = 30 s"))
+# validate.py run on one floor of another search: (folder under results = results.md's block
+# name, what it is)
+EXTRA_VALIDATIONS = (("validation_hard_rolling_T30", "MJX, hard floor with rolling friction, T = 30 s"),
+                     ("validation_hard_T30", "MJX, hard floor (condim 3), T = 30 s"))
 
 MOVED_M = 0.05  # |d| over T above which a run counts as having moved (table's "moved" column)
 
@@ -440,7 +440,7 @@ def main(argv=None) -> int:
         blocks["validation"] = validation_md(stats, ours + paper + ["before search"])
         blocks["claims"] = claims_md(stats)
     # the matrix again on one floor of another search (validate.py --floors hard --hard ...)
-    for folder, block, what in EXTRA_VALIDATIONS:
+    for folder, what in EXTRA_VALIDATIONS:
         val = a.results / folder / "validation.csv"
         t = fig12_13(a.results / folder / "top_view_traces.npz", a.figures / f"fig12_13_{folder}.png",
                      FIG12_13_PANELS[2:], f", {what}")
@@ -448,7 +448,7 @@ def main(argv=None) -> int:
             written.append(t)
         if val.exists():
             stats = validation_table(read_csv(val))
-            blocks[block] = validation_md(stats, ["alpha", "alpha'", "beta", "beta'", "paper alpha", "paper alpha'",
+            blocks[folder] = validation_md(stats, ["alpha", "alpha'", "beta", "beta'", "paper alpha", "paper alpha'",
                                                   "paper beta", "paper beta'", "before search"],
                                           sorted({fl for _, fl in stats}))
     t = fig12_13(a.results / "top_view_traces.npz", a.figures / "fig12_13_top_views.png")

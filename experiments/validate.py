@@ -35,6 +35,12 @@ RESULTS = Path(__file__).resolve().parent / "results"
 PAPER = Path(__file__).resolve().parent / "params"
 
 
+def repo_path(path: Path) -> str:
+    """A path as the repository names it (relative to its root) where it lies inside it."""
+    path = path.resolve()
+    return str(path.relative_to(RESULTS.parents[1])) if path.is_relative_to(RESULTS.parents[1]) else str(path)
+
+
 def best_of(folder: Path) -> tuple[np.ndarray, dict]:
     """Parameters with the smallest f over a search's runs, and their best.json record."""
     from snake_mjx.search import best_file
@@ -98,7 +104,7 @@ def main(argv=None) -> int:
         (a.out / "validation_sources.json").write_text(json.dumps(
             {"alpha": alpha_rec, "beta": beta_rec, "duration": a.duration, "runs": a.runs,
              "device": str(jax.devices()[0].device_kind), "floors": floors,
-             "searches": {"soft": str(a.soft), "hard": str(a.hard)},
+             "searches": {"soft": repo_path(a.soft), "hard": repo_path(a.hard)},
              "matmul_precision": str(jax.config.jax_default_matmul_precision)}, indent=2) + "\n")
 
     for floor in floors:
