@@ -447,10 +447,10 @@ def main(argv=None) -> int:
         if t:
             written.append(t)
         if val.exists():
-            stats = validation_table(read_csv(val))
-            blocks[folder] = validation_md(stats, ["alpha", "alpha'", "beta", "beta'", "paper alpha", "paper alpha'",
-                                                  "paper beta", "paper beta'", "before search"],
-                                          sorted({fl for _, fl in stats}))
+            rows = read_csv(val)
+            stats = validation_table(rows)
+            names = list(dict.fromkeys(r["params"] for r in rows))  # the conditions in the order they ran
+            blocks[folder] = validation_md(stats, names, sorted({fl for _, fl in stats}))
     t = fig12_13(a.results / "top_view_traces.npz", a.figures / "fig12_13_top_views.png")
     if t:
         written.append(t)

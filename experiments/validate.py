@@ -81,13 +81,13 @@ def main(argv=None) -> int:
     from snake_mjx.rollout import Rollout
     from snake_mjx.sim import Simulator
 
-    soft_cfg = load(a.soft / "config.toml")  # the searches' own settings (levers included)
-    hard_cfg = load(a.hard / "config.toml")
+    cfgs = {"soft": load(a.soft / "config.toml"),  # the searches' own settings (levers included)
+            "hard": load(a.hard / "config.toml")}
     alpha, alpha_rec = best_of(a.soft)
     beta, beta_rec = best_of(a.hard)
     sets = {"alpha": alpha, "beta": beta, "paper alpha": load_params(PAPER / "table1_soft.json"),
             "paper beta": load_params(PAPER / "table1_hard.json"),
-            "before search": initial_individual(soft_cfg if "soft" in floors else hard_cfg)}
+            "before search": initial_individual(cfgs["soft" if "soft" in floors else "hard"])}
     conditions = [(name, fb) for name in sets for fb in (True, False) if fb or name != "before search"]
     label = lambda name, fb: name if fb else name.replace("alpha", "alpha'").replace("beta", "beta'")  # noqa: E731
     rows, traces = [], {}
@@ -108,8 +108,7 @@ def main(argv=None) -> int:
              "matmul_precision": str(jax.config.jax_default_matmul_precision)}, indent=2) + "\n")
 
     for floor in floors:
-        cfg = {"hard": hard_cfg, "soft": soft_cfg}[floor]
-        cfg = dataclasses.replace(cfg, objective=dataclasses.replace(cfg.objective, duration=a.duration))
+        cfg = dataclasses.replace(cfgs[floor], objective=dataclasses.replace(cfgs[floor].objective, duration=a.duration))
         ro = Rollout(Simulator(cfg.model), cfg.cpg, cfg.objective)
         if len({len(v) for v in sets.values()}) > 1:  # a set with searched internal genes
             sets = {k: with_internal(v, cfg.cpg) for k, v in sets.items()}
