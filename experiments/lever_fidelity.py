@@ -31,6 +31,14 @@ LEVERS = {
     "cap 160 + 24 slots": {"sim": {"max_contact_points": 160}, "floor": {"slots_per_link": 24}},
     "CG 8 + cap 160 + 24 slots": {"sim": {"max_contact_points": 160, "solver": "CG", "iterations": 8},
                                   "floor": {"slots_per_link": 24}},
+    # session 9: the levers timed on the GPU beside the cap (docs/benchmarks.md)
+    "contact cap 256": {"sim": {"max_contact_points": 256}},
+    "Newton 2 + cap 160": {"sim": {"max_contact_points": 160, "iterations": 2}},
+    "Newton 1 + cap 160": {"sim": {"max_contact_points": 160, "iterations": 1}},
+    "line search 3 + cap 160": {"sim": {"max_contact_points": 160, "ls_iterations": 3}},
+    "elliptic cones + cap 160": {"sim": {"max_contact_points": 160, "cone": "elliptic"}},
+    "CG 8 + cap 160": {"sim": {"max_contact_points": 160, "solver": "CG", "iterations": 8}},
+    "dt 4 ms + cap 160": {"sim": {"max_contact_points": 160, "timestep": 0.004}},
 }
 STEPS = 1000  # 2 s at dt = 2 ms
 
@@ -40,7 +48,13 @@ def reference(cfg: ModelConfig, targets):
     return com, tac
 
 
-def compare(cfg: ModelConfig, targets, com_ref, tac_ref) -> dict:
+def compare(cfg: ModelConfig, targets, com_ref, tac_ref, base_dt: float) -> dict:
+    """MJX under `cfg` against the reference stepped at `base_dt`; a lever with a timestep k times
+    the base's runs every k-th target and is compared at the reference's matching steps."""
+    k = int(round(cfg.sim.timestep / base_dt))
+    if abs(k * base_dt - cfg.sim.timestep) > 1e-12 or k < 1:
+        raise ValueError(f"timestep {cfg.sim.timestep} is not a multiple of {base_dt}")
+    targets, com_ref, tac_ref = targets[k - 1::k], com_ref[k - 1::k], tac_ref[k - 1::k]
     sim = Simulator(cfg)
     mx = sim.model_for(sim.default_params)
     runner = ChunkRunner(sim, 200)
@@ -49,7 +63,7 @@ def compare(cfg: ModelConfig, targets, com_ref, tac_ref) -> dict:
     seconds = time.perf_counter() - t0
     path = np.linalg.norm(np.diff(com_ref[:, :2], axis=0), axis=1).sum()
     deviation = np.linalg.norm(tr.com[:, :2] - com_ref[:, :2], axis=1).max()
-    window = np.ones(20) / 20
+    window = np.ones(20 // k) / (20 // k)  # 40 ms
     smooth = lambda x: np.convolve(x, window, mode="valid")  # noqa: E731
     corr = [np.corrcoef(smooth(tr.tactile[:, i]), smooth(tac_ref[:, i]))[0, 1] for i in range(15)]
     mean_err = np.abs(tr.tactile.mean(0) / tac_ref.mean(0) - 1)
@@ -67,12 +81,13 @@ def main(argv=None) -> int:
     base = ModelConfig()
     targets = sidewinding_targets(STEPS, base.sim.timestep)
     com_ref, tac_ref = reference(base, targets)
-    results = {}
+    out = Path(a.out)
+    results = json.loads(out.read_text()) if out.exists() else {}  # --only adds to, keeps the rest
     names = a.only.split(",") if a.only else list(LEVERS)
     for name in names:
         lv = LEVERS[name]
         cfg = ModelConfig(floor=FloorConfig(**lv.get("floor", {})), sim=SimConfig(**lv.get("sim", {})))
-        results[name] = compare(cfg, targets, com_ref, tac_ref)
+        results[name] = compare(cfg, targets, com_ref, tac_ref, base.sim.timestep)
         print(name, json.dumps(results[name]), flush=True)
     Path(a.out).parent.mkdir(parents=True, exist_ok=True)
     Path(a.out).write_text(json.dumps(results, indent=2) + "\n")

@@ -12,7 +12,9 @@ from __future__ import annotations
 import snake_mjx  # noqa: F401  (XLA flags before jax)
 
 import argparse
+import contextlib
 import datetime
+import fcntl
 import json
 import multiprocessing as mp
 import os
@@ -57,23 +59,72 @@ def _c_model(floor: str):
 
 
 def _model_config(floor: str, solver: str, *, iterations: int = 0, max_contact_points: int = 0,
-                  slots_per_link: int = 0):
-    """ModelConfig of one benchmark row: defaults except the levers named (0 keeps the default)."""
+                  slots_per_link: int = 0, ls_iterations: int = 0, cone: str = "",
+                  timestep: float = 0.0):
+    """ModelConfig of one benchmark row: defaults except the levers named (0 or '' keeps the
+    default)."""
     from snake_mjx.config import FloorConfig, ModelConfig, SimConfig
 
     floor_kw = {"slots_per_link": slots_per_link} if slots_per_link and floor == "soft" else {}
-    sim_kw = {"iterations": iterations} if iterations else {}
+    sim_kw = {k: v for k, v in {"iterations": iterations, "ls_iterations": ls_iterations,
+                                "cone": cone, "timestep": timestep}.items() if v}
     return ModelConfig(floor=FloorConfig(kind=floor, **floor_kw),
                        sim=SimConfig(solver=solver, max_contact_points=max_contact_points, **sim_kw))
 
 
 def _levers(cfg) -> dict:
     return {"solver": cfg.sim.solver, "iterations": cfg.sim.iterations,
-            "max_contact_points": cfg.sim.max_contact_points,
+            "ls_iterations": cfg.sim.ls_iterations, "cone": cfg.sim.cone,
+            "timestep": cfg.sim.timestep, "max_contact_points": cfg.sim.max_contact_points,
             "slots_per_link": cfg.floor.slots_per_link if cfg.floor.kind == "soft" else 0}
 
 
-def bench_mjx(floor: str, batch: int, steps: int, solver: str = "CG", **levers) -> dict:
+class TimingGate:
+    """Lets several benchmark processes share one GPU without timing each other.
+
+    Each process compiles on its own (compiles are CPU-bound and take most of a soft-floor row's
+    time, so running rows side by side fits more of them into a device call); `ready()` then waits
+    until all `n` processes have compiled, or until the deadline (a Unix time), and `timing()`
+    holds an exclusive file lock, so that no other process's kernels, nor its compiles (the host
+    launches a scan's kernels step by step and shares the CPU), fall inside a measurement.
+    `TimingGate(None)` does nothing: one process alone.
+    """
+
+    def __init__(self, spec: str | None):
+        self.dir = None
+        self._ready = False
+        if spec:  # "DIR:N:DEADLINE"
+            d, n, deadline = spec.rsplit(":", 2)
+            self.dir, self.n, self.deadline = Path(d), int(n), float(deadline)
+            self.dir.mkdir(parents=True, exist_ok=True)
+
+    def ready(self) -> None:
+        if self.dir is None or self._ready:
+            return
+        self._ready = True
+        (self.dir / f"ready.{os.getpid()}").touch()
+        while len(list(self.dir.glob("ready.*"))) < self.n and time.time() < self.deadline:
+            time.sleep(0.5)
+
+    @contextlib.contextmanager
+    def timing(self):
+        self.ready()
+        if self.dir is None:
+            yield
+            return
+        with open(self.dir / "lock", "w") as f:
+            fcntl.flock(f, fcntl.LOCK_EX)
+            try:
+                yield
+            finally:
+                fcntl.flock(f, fcntl.LOCK_UN)
+
+
+_NO_GATE = TimingGate(None)
+
+
+def bench_mjx(floor: str, batch: int, steps: int, solver: str = "CG", gate: TimingGate = _NO_GATE,
+              **levers) -> dict:
     import jax
     import jax.numpy as jnp
 
@@ -97,12 +148,13 @@ def bench_mjx(floor: str, batch: int, steps: int, solver: str = "CG", **levers) 
     compiled = run.lower(state, targets[:steps]).compile()
     compile_s = time.perf_counter() - t0
     print(f"# mjx {floor} batch {batch}: compiled in {compile_s:.1f} s", flush=True)
-    t0 = time.perf_counter()
-    state = jax.block_until_ready(compiled(state, targets[:steps]))
-    first_run_s = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    state = jax.block_until_ready(compiled(state, targets[steps:]))
-    run_s = time.perf_counter() - t0
+    with gate.timing():
+        t0 = time.perf_counter()
+        state = jax.block_until_ready(compiled(state, targets[:steps]))
+        first_run_s = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        state = jax.block_until_ready(compiled(state, targets[steps:]))
+        run_s = time.perf_counter() - t0
     finite = bool(jnp.all(jnp.isfinite(state.data.qpos)))
     pool = {}
     if state.pool is not None:  # what fewer slots cost: cells in reach without a block
@@ -117,7 +169,7 @@ def bench_mjx(floor: str, batch: int, steps: int, solver: str = "CG", **levers) 
 
 
 def bench_rollout(floor: str, population: int, duration: float, solver: str = "Newton",
-                  **levers) -> dict:
+                  gate: TimingGate = _NO_GATE, **levers) -> dict:
     """Full rollouts (CPG + physics + fitness) of a population in one device call."""
     import jax
     import jax.numpy as jnp
@@ -137,9 +189,10 @@ def bench_rollout(floor: str, population: int, duration: float, solver: str = "N
     fn = jax.jit(lambda p, k: ro.population(p, k)).lower(params, keys).compile()
     first = time.perf_counter() - t0
     print(f"# rollout {floor} population {population}: compiled in {first:.1f} s", flush=True)
-    t0 = time.perf_counter()
-    score = jax.block_until_ready(fn(params, keys))
-    run_s = time.perf_counter() - t0
+    with gate.timing():
+        t0 = time.perf_counter()
+        score = jax.block_until_ready(fn(params, keys))
+        run_s = time.perf_counter() - t0
     mem = _peak_bytes()
     n_steps = ro.n_steps + ro.n_settle
     return {"engine": "mjx-rollout", "floor": floor, **_levers(cfg), "population": population,
@@ -184,13 +237,14 @@ def _profile_stages(sim, mx):
 
 
 def bench_profile(floor: str, batch: int, steps: int, solver: str = "Newton", on_stage=None,
-                  **levers) -> dict:
+                  gate: TimingGate = _NO_GATE, **levers) -> dict:
     """Where a batched step's time goes: each prefix of the step's stages (`_profile_stages`) is
     timed on its own in a jitted scan of `steps` repetitions, after 100 scripted steps so that the
     robot stands in contact; a stage's cost is the difference between consecutive prefixes (so
     small negative values are noise; the solver's iteration count varies with the state).
     `on_stage(result_so_far)` is called after each stage, so that a caller can keep and print the
-    stages measured before a long compile is cut off."""
+    stages measured before a long compile is cut off. With a shared `gate`, every prefix is
+    compiled before the first is timed, so that timings run after all the processes' compiles."""
     import jax
     import jax.numpy as jnp
 
@@ -208,6 +262,7 @@ def bench_profile(floor: str, batch: int, steps: int, solver: str = "Newton", on
     rows, prev_ms = [], 0.0
     result = {"engine": "mjx-profile", "floor": floor, "batch": batch, "steps": steps,
               **_levers(cfg), "stages": rows}
+    programs = []
     for k in range(1, len(stages) + 1):
         prefix = [fn for _, fn in stages[:k]]
 
@@ -223,18 +278,31 @@ def bench_profile(floor: str, batch: int, steps: int, solver: str = "Newton", on
         run = jax.jit(lambda st, one=one: jax.lax.scan(
             lambda s, _: (jax.vmap(one)(s), None), st, None, length=steps)[0])
         t0 = time.perf_counter()
-        compiled = run.lower(state).compile()
-        compile_s = time.perf_counter() - t0
+        programs.append((stages[k - 1][0], run.lower(state).compile(), time.perf_counter() - t0))
+        if gate.dir is None:  # alone: time each prefix as soon as it is compiled
+            rows.append(_time_prefix(*programs[-1], state, steps, prev_ms, gate))
+            prev_ms = rows[-1]["prefix_ms"]
+            if on_stage is not None:
+                on_stage(result)
+    for program in programs[len(rows):]:
+        rows.append(_time_prefix(*program, state, steps, prev_ms, gate))
+        prev_ms = rows[-1]["prefix_ms"]
+        if on_stage is not None:
+            on_stage(result)
+    return result
+
+
+def _time_prefix(stage: str, compiled, compile_s: float, state, steps: int, prev_ms: float,
+                 gate: TimingGate) -> dict:
+    """One row of `bench_profile`: a compiled prefix's time per step, warm."""
+    import jax
+
+    with gate.timing():
         jax.block_until_ready(compiled(state))
         t0 = time.perf_counter()
         jax.block_until_ready(compiled(state))
         ms = (time.perf_counter() - t0) / steps * 1e3
-        rows.append({"stage": stages[k - 1][0], "prefix_ms": ms, "stage_ms": ms - prev_ms,
-                     "compile_s": compile_s})
-        prev_ms = ms
-        if on_stage is not None:
-            on_stage(result)
-    return result
+    return {"stage": stage, "prefix_ms": ms, "stage_ms": ms - prev_ms, "compile_s": compile_s}
 
 
 def _c_rollout_worker(args) -> float:
@@ -305,21 +373,29 @@ def main(argv=None) -> None:
     p.add_argument("--no-c", action="store_true")
     p.add_argument("--max-contact-points", type=int, default=0, help="MJX contact cap (0: none)")
     p.add_argument("--iterations", type=int, default=0, help="solver iterations (0: config default)")
+    p.add_argument("--ls-iterations", type=int, default=0, help="line-search iterations (0: default)")
+    p.add_argument("--cone", default="", help="pyramidal or elliptic ('': config default)")
+    p.add_argument("--timestep", type=float, default=0.0, help="physics step in s (0: default)")
     p.add_argument("--slots-per-link", type=int, default=36, help="soft-floor block slots per link")
     p.add_argument("--rollouts", default="", help="populations for full-rollout timing, e.g. 64,256")
     p.add_argument("--duration", type=float, default=30.0, help="rollout length for --rollouts")
     p.add_argument("--c-duration", type=float, default=2.0, help="C rollout length (scaled to 30 s)")
     p.add_argument("--profile", type=int, default=0,
                    help="batch at which to time the step's stages (0: skip)")
+    p.add_argument("--gate", default=None, metavar="DIR:N:DEADLINE",
+                   help="share one GPU with N-1 other bench processes (TimingGate): compile, wait "
+                        "for all N or Unix time DEADLINE, then time under a lock in DIR")
     p.add_argument("--out", default="bench.json")
     a = p.parse_args(argv)
+    gate = TimingGate(a.gate)
     floors = a.floors.split(",")
     info = {"date": datetime.date.today().isoformat(), "host": platform.node(),
             "cpus": os.cpu_count(), **_device_info()}
     results = []
     print(f"# {info}", flush=True)
     levers = {"iterations": a.iterations, "max_contact_points": a.max_contact_points,
-              "slots_per_link": a.slots_per_link}
+              "slots_per_link": a.slots_per_link, "ls_iterations": a.ls_iterations,
+              "cone": a.cone, "timestep": a.timestep}
     print(f"# levers {levers}")
     print(f"{'engine':9} {'floor':5} {'solver':6} {'batch':>6} {'env-steps/s':>12} {'step ms':>8} "
           f"{'first s':>8} {'peak GB':>8}")
@@ -337,7 +413,8 @@ def main(argv=None) -> None:
                 print(f"profile   {floor:5} {a.profile:6d} {row['stage']:36} {row['stage_ms']:8.3f} ms "
                       f"(cumulative {row['prefix_ms']:.3f} ms, compile {row['compile_s']:.0f} s)",
                       flush=True)
-            bench_profile(floor, a.profile, a.steps, a.solvers.split(",")[0], on_stage, **levers)
+            bench_profile(floor, a.profile, a.steps, a.solvers.split(",")[0], on_stage, gate,
+                          **levers)
         # the C pools first: seconds each, so a call cut off in a long MJX row still has them
         if a.rollouts and not a.no_c:
             r = bench_c_rollout(floor, a.c_duration, a.processes, a.duration)
@@ -353,7 +430,7 @@ def main(argv=None) -> None:
                   f"({r['steps_per_s_per_process']:.0f}/process, {r['model']})", flush=True)
         for pop in [int(x) for x in a.rollouts.split(",") if x]:
             try:
-                r = bench_rollout(floor, pop, a.duration, a.solvers.split(",")[0], **levers)
+                r = bench_rollout(floor, pop, a.duration, a.solvers.split(",")[0], gate, **levers)
                 print(f"rollout   {floor:5} {r['solver']:6} {pop:6d} {r['rollouts_per_s']:9.2f} rollouts/s "
                       f"{r['generation_s']:8.2f} s/gen ({a.duration:g} s) step {r['step_latency_ms']:.2f} ms "
                       f"first {r['first_call_s']:.0f} s peak {(r['peak_bytes'] or 0) / 1e9:.1f} GB", flush=True)
@@ -365,7 +442,7 @@ def main(argv=None) -> None:
         for solver in a.solvers.split(","):
             for b in [int(x) for x in a.batches.split(",") if x]:
                 try:
-                    r = bench_mjx(floor, b, a.steps, solver, **levers)
+                    r = bench_mjx(floor, b, a.steps, solver, gate, **levers)
                 except Exception as e:  # noqa: BLE001 - e.g. out of memory at the largest batch
                     r = {"engine": "mjx", "floor": floor, "solver": solver, "batch": b,
                          "error": f"{type(e).__name__}: {str(e)[:200]}"}

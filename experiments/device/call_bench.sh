@@ -11,7 +11,10 @@
 #             last stage at 150 s; the soft one measured 3 of 7 stages in 240 s);
 #   caps:     the soft step at batch 64 with the contact caps 160, 256 and 384 (what the caps that
 #             keep the floor's support at rest cost, docs/results.md; 75 s a cap was too short in
-#             session 8: import, model and compile take longer).
+#             session 8: import, model and compile take longer);
+#   levers:   issue 3's levers on the soft step, one process per row side by side (bench.py's
+#             --gate: they compile at once on the 16 cores, then time one at a time), with the
+#             soft and hard profiles beside them (session 9).
 # steps and rollouts ran in session 7 (docs/benchmarks.md; rollouts as the same commands inline).
 # The C pools run first in each stage (seconds); bench.py keeps every row it has measured. Stage
 # ends are absolute times (s since the call started).
@@ -42,5 +45,34 @@ case "${1:-steps}" in
       bench $until --floors soft --solvers Newton --max-contact-points $cap --batches 64 --steps 10 \
         --no-c --out $OUT/bench_soft_cap${cap}_step64.json
     done ;;
-  *) echo "usage: call_bench.sh steps|rollouts|profile|caps" >&2; exit 2 ;;
+  levers)
+    # name|bench arguments; every row on the soft floor, batch 64 unless it says otherwise
+    rows=(
+      "cap160|--max-contact-points 160"
+      "cap256|--max-contact-points 256"
+      "cap384|--max-contact-points 384"
+      "cap160_newton2|--max-contact-points 160 --iterations 2"
+      "cap160_newton1|--max-contact-points 160 --iterations 1"
+      "cap160_ls3|--max-contact-points 160 --ls-iterations 3"
+      "cap160_elliptic|--max-contact-points 160 --cone elliptic"
+      "cap160_cg8|--max-contact-points 160 --solvers CG --iterations 8"
+      "cap160_dt4ms|--max-contact-points 160 --timestep 0.004"
+      "cap160_slots24|--max-contact-points 160 --slots-per-link 24"
+      "cap160_b192|--max-contact-points 160 --batches 192"
+      "cap256_newton2_b192|--max-contact-points 256 --iterations 2 --batches 192"
+      "soft_profile|--max-contact-points 160 --profile 64 --batches ''"
+      "hard_profile|--floors hard --profile 64 --steps 200 --batches ''"
+    )
+    mkdir -p $OUT/levers
+    gate="/tmp/bench_gate:${#rows[@]}:$(( $(date +%s) + ${GATE_S:-330} ))"
+    for row in "${rows[@]}"; do
+      name=${row%%|*}; args=${row#*|}
+      eval "XLA_PYTHON_CLIENT_PREALLOCATE=false timeout $(( ${LIMIT:-560} - SECONDS )) \
+        python3 -m snake_mjx.bench --floors soft --solvers Newton --batches 64 --steps 20 --no-c \
+        $args --gate $gate --out $OUT/levers/$name.json" > $OUT/levers/$name.log 2>&1 &
+    done
+    wait
+    echo "== levers done at $SECONDS s"
+    for row in "${rows[@]}"; do name=${row%%|*}; echo "-- $name"; grep -v "^#\|warp" $OUT/levers/$name.log | tail -9; done ;;
+  *) echo "usage: call_bench.sh steps|rollouts|profile|caps|levers" >&2; exit 2 ;;
 esac
