@@ -57,7 +57,7 @@ def compare(cfg: ModelConfig, targets, com_ref, tac_ref, base_dt: float) -> dict
     targets, com_ref, tac_ref = targets[k - 1::k], com_ref[k - 1::k], tac_ref[k - 1::k]
     sim = Simulator(cfg)
     mx = sim.model_for(sim.default_params)
-    runner = ChunkRunner(sim, 200)
+    runner = ChunkRunner(sim, 100)  # divides the 500 steps of dt = 4 ms too
     t0 = time.perf_counter()
     state, tr = runner.run(mx, sim.init(mx), targets)
     seconds = time.perf_counter() - t0
@@ -80,17 +80,21 @@ def main(argv=None) -> int:
     a = p.parse_args(argv)
     base = ModelConfig()
     targets = sidewinding_targets(STEPS, base.sim.timestep)
-    com_ref, tac_ref = reference(base, targets)
+    refs = {}  # the reference uses the lever's friction cone: a cone is a model choice, not a lever of MJX alone
     out = Path(a.out)
     results = json.loads(out.read_text()) if out.exists() else {}  # --only adds to, keeps the rest
     names = a.only.split(",") if a.only else list(LEVERS)
     for name in names:
         lv = LEVERS[name]
         cfg = ModelConfig(floor=FloorConfig(**lv.get("floor", {})), sim=SimConfig(**lv.get("sim", {})))
-        results[name] = compare(cfg, targets, com_ref, tac_ref, base.sim.timestep)
+        cone = cfg.sim.cone
+        if cone not in refs:
+            refs[cone] = reference(ModelConfig(sim=SimConfig(cone=cone)), targets)
+        results[name] = compare(cfg, targets, *refs[cone], base.sim.timestep)
+        results[name]["reference_cone"] = cone
         print(name, json.dumps(results[name]), flush=True)
-    Path(a.out).parent.mkdir(parents=True, exist_ok=True)
-    Path(a.out).write_text(json.dumps(results, indent=2) + "\n")
+        out.parent.mkdir(parents=True, exist_ok=True)  # after each lever: a long run may be cut
+        out.write_text(json.dumps(results, indent=2) + "\n")
     print("\n| lever | COM deviation / path | min tactile corr | max mean-s_i error | overflow |")
     print("| --- | ---: | ---: | ---: | ---: |")
     for name, r in results.items():

@@ -93,6 +93,7 @@ class TimingGate:
     def __init__(self, spec: str | None):
         self.dir = None
         self._ready = False
+        self.all_ready = None  # after ready(): whether every process had compiled (None: no gate)
         if spec:  # "DIR:N:DEADLINE"
             d, n, deadline = spec.rsplit(":", 2)
             self.dir, self.n, self.deadline = Path(d), int(n), float(deadline)
@@ -105,6 +106,7 @@ class TimingGate:
         (self.dir / f"ready.{os.getpid()}").touch()
         while len(list(self.dir.glob("ready.*"))) < self.n and time.time() < self.deadline:
             time.sleep(0.5)
+        self.all_ready = len(list(self.dir.glob("ready.*"))) >= self.n
 
     @contextlib.contextmanager
     def timing(self):
@@ -165,7 +167,8 @@ def bench_mjx(floor: str, batch: int, steps: int, solver: str = "CG", gate: Timi
             "nv": int(sim.mj_model.nv), "nefc": int(state.data._impl.efc_J.shape[-2]),
             "compile_s": compile_s, "first_run_s": first_run_s,
             "first_call_s": compile_s + first_run_s, "run_s": run_s, "env_steps_per_s": batch * steps / run_s,
-            "step_latency_ms": run_s / steps * 1e3, "peak_bytes": mem, "finite": finite, **pool}
+            "step_latency_ms": run_s / steps * 1e3, "peak_bytes": mem, "finite": finite,
+            "gate_all_compiled": gate.all_ready, **pool}
 
 
 def bench_rollout(floor: str, population: int, duration: float, solver: str = "Newton",
@@ -198,7 +201,8 @@ def bench_rollout(floor: str, population: int, duration: float, solver: str = "N
     return {"engine": "mjx-rollout", "floor": floor, **_levers(cfg), "population": population,
             "duration": duration, "first_call_s": first, "generation_s": run_s,
             "rollouts_per_s": population / run_s, "step_latency_ms": run_s / n_steps * 1e3,
-            "peak_bytes": mem, "diverged": int(jnp.sum(score.diverged))}
+            "peak_bytes": mem, "diverged": int(jnp.sum(score.diverged)),
+            "gate_all_compiled": gate.all_ready}
 
 
 def _profile_stages(sim, mx):
@@ -302,7 +306,8 @@ def _time_prefix(stage: str, compiled, compile_s: float, state, steps: int, prev
         t0 = time.perf_counter()
         jax.block_until_ready(compiled(state))
         ms = (time.perf_counter() - t0) / steps * 1e3
-    return {"stage": stage, "prefix_ms": ms, "stage_ms": ms - prev_ms, "compile_s": compile_s}
+    return {"stage": stage, "prefix_ms": ms, "stage_ms": ms - prev_ms, "compile_s": compile_s,
+            "gate_all_compiled": gate.all_ready}
 
 
 def _c_rollout_worker(args) -> float:

@@ -15,6 +15,7 @@ def _worker(spec: str, compile_s: float, queue) -> None:
         start = time.time()
         time.sleep(0.3)
         end = time.time()
+    assert gate.all_ready is True
     queue.put((arrived, start, end))
 
 
@@ -42,6 +43,7 @@ def test_a_missing_process_delays_the_others_only_until_the_deadline(tmp_path):
     with gate.timing():
         waited = time.time() - t0
     assert 0.5 < waited < 5.0
+    assert gate.all_ready is False
 
 
 def test_without_a_spec_the_gate_does_nothing():
@@ -50,3 +52,4 @@ def test_without_a_spec_the_gate_does_nothing():
     with gate.timing():
         pass
     assert time.time() - t0 < 0.1
+    assert gate.all_ready is None
