@@ -60,11 +60,14 @@ case "${1:-steps}" in
       "cap160_slots24|--max-contact-points 160 --slots-per-link 24"
       "cap160_b192|--max-contact-points 160 --batches 192"
       "cap256_newton2_b192|--max-contact-points 256 --iterations 2 --batches 192"
+      "cap256_newton2_ls3|--max-contact-points 256 --iterations 2 --ls-iterations 3"
+      "cap256_newton2_ls3_dt4ms|--max-contact-points 256 --iterations 2 --ls-iterations 3 --timestep 0.004"
+      "cap256_newton2_ls3_rollouts256|--max-contact-points 256 --iterations 2 --ls-iterations 3 --rollouts 256 --duration 1 --batches ''"
       "soft_profile|--max-contact-points 160 --profile 64 --batches ''"
       "hard_profile|--floors hard --profile 64 --steps 200 --batches ''"
     )
     mkdir -p $OUT/levers
-    gate="/tmp/bench_gate:${#rows[@]}:$(( $(date +%s) + ${GATE_S:-330} ))"
+    gate="/tmp/bench_gate:${#rows[@]}:$(( $(date +%s) + ${GATE_S:-360} ))"
     for row in "${rows[@]}"; do
       name=${row%%|*}; args=${row#*|}
       eval "XLA_PYTHON_CLIENT_PREALLOCATE=false timeout $(( ${LIMIT:-560} - SECONDS )) \
