@@ -66,6 +66,9 @@ case "${1:-steps}" in
       "soft_profile|--max-contact-points 160 --profile 64 --batches ''"
       "hard_profile|--floors hard --profile 64 --steps 200 --batches ''"
     )
+    # ROWS (a grep -E pattern of row names) runs a subset, e.g. ROWS='^cap160$|newton2_ls3$'
+    keep=(); for row in "${rows[@]}"; do grep -qE "${ROWS:-.}" <<< "${row%%|*}" && keep+=("$row"); done
+    rows=("${keep[@]}")
     mkdir -p $OUT/levers
     gate="/tmp/bench_gate:${#rows[@]}:$(( $(date +%s) + ${GATE_S:-360} ))"
     for row in "${rows[@]}"; do
