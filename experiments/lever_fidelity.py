@@ -39,6 +39,10 @@ LEVERS = {
     "elliptic cones + cap 160": {"sim": {"max_contact_points": 160, "cone": "elliptic"}},
     "CG 8 + cap 160": {"sim": {"max_contact_points": 160, "solver": "CG", "iterations": 8}},
     "dt 4 ms + cap 160": {"sim": {"max_contact_points": 160, "timestep": 0.004}},
+    "cap 256 + Newton 2 + line search 3": {"sim": {"max_contact_points": 256, "iterations": 2,
+                                                    "ls_iterations": 3}},
+    "cap 256 + Newton 2 + line search 3 + dt 4 ms": {"sim": {"max_contact_points": 256, "iterations": 2,
+                                                              "ls_iterations": 3, "timestep": 0.004}},
 }
 STEPS = 1000  # 2 s at dt = 2 ms
 

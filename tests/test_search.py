@@ -161,6 +161,16 @@ def test_config_file_round_trip_and_errors():
         loads("[ga]\npopulation = 3.5\n")
 
 
+@pytest.mark.parametrize("path", sorted((Path(__file__).parents[1] / "experiments" / "configs").glob("*.toml")),
+                         ids=lambda p: p.name)
+def test_every_experiment_config_loads(path):
+    """A typo in an experiment's config would otherwise first show on a device machine."""
+    from snake_mjx.configfile import load
+
+    cfg = load(path)
+    assert loads(dumps(cfg)) == cfg
+
+
 def digest(folder: Path) -> dict:
     return {str(p.relative_to(folder)): hashlib.sha256(p.read_bytes()).hexdigest()
             for p in sorted(folder.rglob("*")) if p.is_file()}
