@@ -168,6 +168,8 @@ class SimConfig:
     # diverge between a batch of 1 and of 8 within 10 steps (tactile 15 N apart), a sensitivity
     # the GA would see as noise; 4 Newton iterations keep them within 1e-3 N over 1 s.
     # Newton factorises a dense nv x nv matrix (nv = 574 on the soft floor): 4x the CPU cost.
+    # With feedback on, 1 s soft rollouts are batch-sensitive under either solver (session 9:
+    # up to 6% under CG 8, 69% under Newton 4; experiments/batch_sensitivity.py, docs/benchmarks.md).
     solver: str = "Newton"
     iterations: int = 4
     ls_iterations: int = 6
