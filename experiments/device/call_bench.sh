@@ -70,7 +70,7 @@ case "${1:-steps}" in
     keep=(); for row in "${rows[@]}"; do grep -qE "${ROWS:-.}" <<< "${row%%|*}" && keep+=("$row"); done
     rows=("${keep[@]}")
     mkdir -p $OUT/levers
-    gate="/tmp/bench_gate:${#rows[@]}:$(( $(date +%s) + ${GATE_S:-360} ))"
+    gate="$(mktemp -d /tmp/bench_gate.XXXX):${#rows[@]}:$(( $(date +%s) + ${GATE_S:-360} ))"
     for row in "${rows[@]}"; do
       name=${row%%|*}; args=${row#*|}
       eval "XLA_PYTHON_CLIENT_PREALLOCATE=false timeout $(( ${LIMIT:-560} - SECONDS )) \
