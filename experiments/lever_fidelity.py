@@ -43,6 +43,9 @@ LEVERS = {
                                                     "ls_iterations": 3}},
     "cap 256 + Newton 2 + line search 3 + dt 4 ms": {"sim": {"max_contact_points": 256, "iterations": 2,
                                                               "ls_iterations": 3, "timestep": 0.004}},
+    "CG 8 + cap 256": {"sim": {"max_contact_points": 256, "solver": "CG", "iterations": 8}},
+    "CG 8 + cap 256 + dt 4 ms": {"sim": {"max_contact_points": 256, "solver": "CG", "iterations": 8,
+                                         "timestep": 0.004}},
 }
 STEPS = 1000  # 2 s at dt = 2 ms
 
