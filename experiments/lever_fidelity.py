@@ -31,7 +31,7 @@ LEVERS = {
     "cap 160 + 24 slots": {"sim": {"max_contact_points": 160}, "floor": {"slots_per_link": 24}},
     "CG 8 + cap 160 + 24 slots": {"sim": {"max_contact_points": 160, "solver": "CG", "iterations": 8},
                                   "floor": {"slots_per_link": 24}},
-    # session 9: the levers timed on the GPU beside the cap (docs/benchmarks.md)
+    # session 9: the levers `experiments/device/call_bench.sh levers` times (docs/benchmarks.md)
     "contact cap 256": {"sim": {"max_contact_points": 256}},
     "Newton 2 + cap 160": {"sim": {"max_contact_points": 160, "iterations": 2}},
     "Newton 1 + cap 160": {"sim": {"max_contact_points": 160, "iterations": 1}},

@@ -92,7 +92,6 @@ class TimingGate:
 
     def __init__(self, spec: str | None):
         self.dir = None
-        self._ready = False
         self.all_ready = None  # after ready(): whether every process had compiled (None: no gate)
         if spec:  # "DIR:N:DEADLINE"
             d, n, deadline = spec.rsplit(":", 2)
@@ -100,9 +99,8 @@ class TimingGate:
             self.dir.mkdir(parents=True, exist_ok=True)
 
     def ready(self) -> None:
-        if self.dir is None or self._ready:
+        if self.dir is None or self.all_ready is not None:
             return
-        self._ready = True
         (self.dir / f"ready.{os.getpid()}").touch()
         while len(list(self.dir.glob("ready.*"))) < self.n and time.time() < self.deadline:
             time.sleep(0.5)
@@ -263,10 +261,17 @@ def bench_profile(floor: str, batch: int, steps: int, solver: str = "Newton", on
     state = jax.jit(lambda st: jax.lax.scan(
         lambda s, t: (jax.vmap(lambda si: sim.step(mx, si, t))(s), None), st, targets)[0])(state)
     stages = _profile_stages(sim, mx)
-    rows, prev_ms = [], 0.0
+    rows, programs = [], []  # programs compiled so far; rows[i] times programs[i]
     result = {"engine": "mjx-profile", "floor": floor, "batch": batch, "steps": steps,
               **_levers(cfg), "stages": rows}
-    programs = []
+
+    def time_compiled():  # time every compiled prefix not yet timed, in order
+        for program in programs[len(rows):]:
+            prev_ms = rows[-1]["prefix_ms"] if rows else 0.0
+            rows.append(_time_prefix(*program, state, steps, prev_ms, gate))
+            if on_stage is not None:
+                on_stage(result)
+
     for k in range(1, len(stages) + 1):
         prefix = [fn for _, fn in stages[:k]]
 
@@ -284,15 +289,8 @@ def bench_profile(floor: str, batch: int, steps: int, solver: str = "Newton", on
         t0 = time.perf_counter()
         programs.append((stages[k - 1][0], run.lower(state).compile(), time.perf_counter() - t0))
         if gate.dir is None:  # alone: time each prefix as soon as it is compiled
-            rows.append(_time_prefix(*programs[-1], state, steps, prev_ms, gate))
-            prev_ms = rows[-1]["prefix_ms"]
-            if on_stage is not None:
-                on_stage(result)
-    for program in programs[len(rows):]:
-        rows.append(_time_prefix(*program, state, steps, prev_ms, gate))
-        prev_ms = rows[-1]["prefix_ms"]
-        if on_stage is not None:
-            on_stage(result)
+            time_compiled()
+    time_compiled()
     return result
 
 
