@@ -46,6 +46,12 @@ LEVERS = {
     "CG 8 + cap 256": {"sim": {"max_contact_points": 256, "solver": "CG", "iterations": 8}},
     "CG 8 + cap 256 + dt 4 ms": {"sim": {"max_contact_points": 256, "solver": "CG", "iterations": 8,
                                          "timestep": 0.004}},
+    # session 10: the arrow Newton solve (snake_mjx/newton.py), the same iterates as "dense"
+    "arrow Newton (no cap)": {"sim": {"newton_hessian": "arrow"}},
+    "arrow Newton + cap 256": {"sim": {"newton_hessian": "arrow", "max_contact_points": 256}},
+    "arrow Newton + cap 256 + Newton 2 + line search 3 + dt 4 ms": {
+        "sim": {"newton_hessian": "arrow", "max_contact_points": 256, "iterations": 2,
+                "ls_iterations": 3, "timestep": 0.004}},
 }
 STEPS = 1000  # 2 s at dt = 2 ms
 

@@ -1,4 +1,5 @@
-"""One physics step of the robot on its floor, batched-friendly: servo -> block pool -> mjx.step.
+"""One physics step of the robot on its floor, batched-friendly: servo -> block pool -> mjx.step
+(or `newton.step`, the same step with the soft floor's Hessian solved by its Schur complement).
 
 `Simulator` holds what is static (the compiled MuJoCo model, its MJX copy, index layout, block
 pool); `SimState` is the pytree that changes. Per-member floor numbers (`FloorParams`) enter
@@ -15,6 +16,7 @@ import jax.numpy as jnp
 import numpy as np
 from mujoco import mjx
 
+from snake_mjx import newton
 from snake_mjx.config import ModelConfig
 from snake_mjx.floor import FloorParams, Pool, PoolState, apply_floor_params, floor_params
 from snake_mjx.model import Layout, build_model
@@ -44,6 +46,9 @@ class Simulator:
             Pool(self.layout, cfg.floor, cfg.robot) if cfg.floor.kind == "soft" else None
         )
         self.default_params = floor_params(cfg.floor, cfg.robot)
+        self.arrow: Optional[newton.ArrowLayout] = (
+            newton.arrow_layout(self.mj_model, self.layout.block_dof)
+            if cfg.sim.newton_hessian == "arrow" else None)
 
     # ---- pure functions -------------------------------------------------------------------
     def model_for(self, params: FloorParams) -> mjx.Model:
@@ -78,7 +83,7 @@ class Simulator:
         if self.pool is not None:
             d, pool = self.pool.update(d, pool)
             mx = self.pool.place(mx, pool)
-        d = mjx.step(mx, d)
+        d = mjx.step(mx, d) if self.arrow is None else newton.step(mx, d, self.arrow)
         return SimState(d, pool)
 
 

@@ -14,7 +14,9 @@
 #             session 8: import, model and compile take longer);
 #   levers:   issue 3's levers on the soft step, one process per row side by side (bench.py's
 #             --gate: they compile at once on the 16 cores, then time one at a time), with the
-#             soft and hard profiles beside them (session 9).
+#             soft and hard profiles beside them (session 9); session 10 adds the arrow Newton
+#             solve (--newton-hessian arrow, snake_mjx/newton.py) and drops the rows that failed
+#             the fidelity check or are model changes (Newton 1, elliptic, 24 slots, cap 384).
 # steps and rollouts ran in session 7 (docs/benchmarks.md; rollouts as the same commands inline).
 # The C pools run first in each stage (seconds); bench.py keeps every row it has measured. Stage
 # ends are absolute times (s since the call started).
@@ -50,21 +52,20 @@ case "${1:-steps}" in
     rows=(
       "cap160|--max-contact-points 160"
       "cap256|--max-contact-points 256"
-      "cap384|--max-contact-points 384"
       "cap160_newton2|--max-contact-points 160 --iterations 2"
-      "cap160_newton1|--max-contact-points 160 --iterations 1"
       "cap160_ls3|--max-contact-points 160 --ls-iterations 3"
-      "cap160_elliptic|--max-contact-points 160 --cone elliptic"
       "cap160_cg8|--max-contact-points 160 --solvers CG --iterations 8"
       "cap160_dt4ms|--max-contact-points 160 --timestep 0.004"
-      "cap160_slots24|--max-contact-points 160 --slots-per-link 24"
-      "cap160_b192|--max-contact-points 160 --batches 192"
-      "cap256_newton2_b192|--max-contact-points 256 --iterations 2 --batches 192"
-      "cap256_newton2_ls3|--max-contact-points 256 --iterations 2 --ls-iterations 3"
-      "cap256_newton2_ls3_dt4ms|--max-contact-points 256 --iterations 2 --ls-iterations 3 --timestep 0.004"
-      "cap256_newton2_ls3_rollouts256|--max-contact-points 256 --iterations 2 --ls-iterations 3 --rollouts 256 --duration 1 --batches ''"
-      "soft_profile|--max-contact-points 160 --profile 64 --batches ''"
-      "hard_profile|--floors hard --profile 64 --steps 200 --batches ''"
+      "cap160_b256|--max-contact-points 160 --batches 256"
+      "cap160_arrow|--max-contact-points 160 --newton-hessian arrow"
+      "cap256_arrow|--max-contact-points 256 --newton-hessian arrow"
+      "nocap_arrow|--max-contact-points 0 --newton-hessian arrow"
+      "cap256_arrow_b256|--max-contact-points 256 --newton-hessian arrow --batches 256"
+      "nocap_arrow_b256|--max-contact-points 0 --newton-hessian arrow --batches 256"
+      "cap256_arrow_newton2_ls3_b256|--max-contact-points 256 --newton-hessian arrow --iterations 2 --ls-iterations 3 --batches 256"
+      "cap256_cg8_b256|--max-contact-points 256 --solvers CG --iterations 8 --batches 256"
+      "cap256_arrow_rollouts256|--max-contact-points 256 --newton-hessian arrow --rollouts 256 --duration 5 --batches ''"
+      "soft_profile_arrow|--max-contact-points 256 --newton-hessian arrow --profile 64 --batches ''"
     )
     # ROWS (a grep -E pattern of row names) runs a subset, e.g. ROWS='^cap160$|newton2_ls3$'
     keep=(); for row in "${rows[@]}"; do grep -qE "${ROWS:-.}" <<< "${row%%|*}" && keep+=("$row"); done

@@ -1,0 +1,186 @@
+"""MJX's Newton constraint solver with the soft floor's arrow-shaped Hessian solved by its Schur
+complement instead of a dense Cholesky factorisation of all nv dofs.
+
+Why: on the soft floor nv = 574 (the robot's 34 dofs, servo references included, plus one slide
+dof per block slot), and MJX's Newton step forms H = M + J^T D J (nv x nv) and factorises it every
+iteration; that is 93% of a CPU step (docs/benchmarks.md, the profile). But H has a fixed sparsity
+that MJX cannot see: a block's slide dof hangs from the world, so M has no block-robot and no
+block-block entries, and every constraint row (a link-block contact, a ground contact, a servo or
+joint row) touches at most one block dof, so J^T D J has no block-block entries either. H is then
+
+    H = [[A, B], [B^T, diag(c)]]   (robot dofs first, A: nr x nr, c: nb block diagonal)
+
+and H x = g is solved exactly through the nr x nr Schur complement S = A - B diag(1/c) B^T:
+x_r = S^-1 (g_r - B (g_b / c)), x_b = (g_b - B^T x_r) / c. The solver's iterates are the same
+Newton iterates as MJX's (same line search, same constraint update, same stopping rule): only the
+linear algebra of the search direction changes, so results differ from `mjx.step` by float
+round-off alone (tests/test_newton.py checks the direction against MJX's dense solve and a step
+against `mjx.step`).
+
+This reaches into MJX's private solver module (`mujoco.mjx._src.solver`: `Context`,
+`_linesearch`, `_update_constraint`), which is why mujoco and mujoco-mjx are pinned (3.17.0);
+`step` mirrors `mjx.forward` + `mjx.euler` of that version.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+import mujoco
+import numpy as np
+from mujoco import mjx
+from mujoco.mjx._src import solver as mjx_solver
+from mujoco.mjx._src import support
+from mujoco.mjx._src.types import DisableBit
+
+
+class ArrowLayout(NamedTuple):
+    """Static index arrays (numpy) that split the dofs into robot (dense) and block (diagonal)."""
+
+    robot_dof: np.ndarray  # (nr,) dofs of the dense part
+    block_dof: np.ndarray  # (nb,) dofs whose rows and columns of M are diagonal
+    rr_row: np.ndarray  # lower-triangle entries of M inside the robot part: row, col in [0, nr)
+    rr_col: np.ndarray
+    rr_adr: np.ndarray  # their addresses in MJX's sparse M (or flat index in the dense M)
+    block_diag_adr: np.ndarray  # (nb,) address of each block dof's diagonal entry of M
+
+
+def arrow_layout(mj_model: mujoco.MjModel, block_dof: np.ndarray) -> ArrowLayout:
+    """Check that `block_dof` give an arrow-shaped Hessian and return the index arrays.
+
+    Raises ValueError if a block dof couples to any other dof through M (its body is not a direct
+    child of the world with one dof), or if the model's constraints are not ones this solver
+    handles (pyramidal cones, Newton, no equality constraints touching blocks).
+    """
+    block_dof = np.unique(np.asarray(block_dof, np.int64).ravel())
+    nv = mj_model.nv
+    if block_dof.size and (block_dof.min() < 0 or block_dof.max() >= nv):
+        raise ValueError(f"block dofs must lie in [0, {nv}), got {block_dof.min()}..{block_dof.max()}")
+    if mj_model.opt.cone != mujoco.mjtCone.mjCONE_PYRAMIDAL:
+        raise ValueError("the arrow Newton solver supports pyramidal cones only")
+    if mj_model.neq:
+        raise ValueError("the arrow Newton solver does not handle equality constraints")
+    is_block = np.zeros(nv, bool)
+    is_block[block_dof] = True
+    robot_dof = np.flatnonzero(~is_block)
+    pos = np.full(nv, -1)
+    pos[robot_dof] = np.arange(robot_dof.size)
+    for dof in block_dof:  # a block body: child of the world, moved by this one dof
+        body = mj_model.dof_bodyid[dof]
+        if mj_model.body_parentid[body] != 0 or mj_model.body_dofnum[body] != 1:
+            raise ValueError(f"dof {dof} (body {body}) is not the single dof of a world child")
+    # Lower-triangle (i, j) entries of M in MuJoCo's sparse pattern (M_rowadr/M_rownnz/M_colind),
+    # addressed as MJX stores M: that CSR order when it is sparse (nv >= 60), row-major otherwise.
+    sparse = support.is_sparse(mj_model)
+    rows, cols, adrs = [], [], []
+    for i in range(nv):
+        start, n = mj_model.M_rowadr[i], mj_model.M_rownnz[i]
+        for k in range(n):
+            j = mj_model.M_colind[start + k]
+            rows.append(i), cols.append(j), adrs.append(start + k if sparse else i * nv + j)
+    rows, cols, adrs = (np.asarray(x, np.int64) for x in (rows, cols, adrs))
+    off_diag = rows != cols
+    if np.any(off_diag & (is_block[rows] | is_block[cols])):
+        raise ValueError("a block dof couples to another dof through the mass matrix")
+    robot = ~is_block[rows]
+    diag_adr = {int(r): int(a) for r, a in zip(rows[~off_diag], adrs[~off_diag])}
+    return ArrowLayout(
+        robot_dof=robot_dof,
+        block_dof=block_dof,
+        rr_row=pos[rows[robot]],
+        rr_col=pos[cols[robot]],
+        rr_adr=adrs[robot],
+        block_diag_adr=np.asarray([diag_adr[int(b)] for b in block_dof], np.int64),
+    )
+
+
+def _mass_parts(m: mjx.Model, d: mjx.Data, arrow: ArrowLayout):
+    """(robot part of M as a dense nr x nr matrix, diagonal of M at the block dofs)."""
+    M = d._impl.M if support.is_sparse(m) else d._impl.M.reshape(-1)
+    nr = arrow.robot_dof.size
+    lower = jnp.zeros((nr, nr), M.dtype).at[arrow.rr_row, arrow.rr_col].set(M[arrow.rr_adr])
+    m_rr = lower + jnp.tril(lower, -1).T
+    return m_rr, M[arrow.block_diag_adr]
+
+
+def arrow_hessian_solve(m: mjx.Model, d: mjx.Data, active: jax.Array, grad: jax.Array,
+                        arrow: ArrowLayout) -> jax.Array:
+    """H^-1 grad for H = M + J^T diag(D * active) J, through the Schur complement (module doc)."""
+    r, b = arrow.robot_dof, arrow.block_dof
+    jac = d._impl.efc_J
+    weight = d._impl.efc_D * active
+    jac_r, jac_b = jac[:, r], jac[:, b]
+    weighted_r = weight[:, None] * jac_r
+    m_rr, m_bb = _mass_parts(m, d, arrow)
+    a = m_rr + jac_r.T @ weighted_r  # (nr, nr)
+    coupling = weighted_r.T @ jac_b  # (nr, nb): B
+    c = m_bb + jnp.sum(weight[:, None] * jac_b * jac_b, axis=0)  # (nb,) the block diagonal
+    coupling_over_c = coupling / c
+    schur = a - coupling_over_c @ coupling.T
+    schur = 0.5 * (schur + schur.T)  # as MJX: symmetrise before Cholesky
+    g_r, g_b = grad[r], grad[b]
+    factor = jax.scipy.linalg.cho_factor(schur)
+    x_r = jax.scipy.linalg.cho_solve(factor, g_r - coupling_over_c @ g_b)
+    x_b = (g_b - coupling.T @ x_r) / c
+    return jnp.zeros_like(grad).at[r].set(x_r).at[b].set(x_b)
+
+
+def _update_gradient(m, d, ctx, arrow: ArrowLayout):
+    """MJX's `_update_gradient` for Newton, with the arrow solve for M / grad."""
+    grad = ctx.Ma - d.qfrc_smooth - ctx.qfrc_constraint
+    return ctx.replace(grad=grad, Mgrad=arrow_hessian_solve(m, d, ctx.active, grad, arrow))
+
+
+def solve(m: mjx.Model, d: mjx.Data, arrow: ArrowLayout) -> mjx.Data:
+    """`mjx._src.solver.solve` for Newton with pyramidal cones, the search direction from
+    `arrow_hessian_solve` (MJX 3.17.0's loop, warm start and stopping rule, unchanged)."""
+    Context = mjx_solver.Context
+
+    def cond(ctx):
+        improvement = mjx_solver._rescale(m, d, ctx.prev_cost - ctx.cost)
+        gradient = mjx_solver._rescale(m, d, jnp.linalg.norm(ctx.grad))
+        done = ctx.solver_niter >= m.opt.iterations
+        done |= improvement < m.opt.tolerance
+        done |= gradient < m.opt.tolerance
+        return ~done
+
+    def body(ctx):
+        ctx = mjx_solver._linesearch(m, d, ctx)
+        ctx = mjx_solver._update_constraint(m, d, ctx)
+        ctx = _update_gradient(m, d, ctx, arrow)
+        return ctx.replace(search=-ctx.Mgrad, solver_niter=ctx.solver_niter + 1)
+
+    qacc = d.qacc_smooth
+    if not m.opt.disableflags & DisableBit.WARMSTART:
+        warm = Context.create(m, d.replace(qacc=d.qacc_warmstart), grad=False)
+        smth = Context.create(m, d.replace(qacc=d.qacc_smooth), grad=False)
+        qacc = jnp.where(warm.cost < smth.cost, d.qacc_warmstart, d.qacc_smooth)
+    d = d.replace(qacc=qacc)
+    ctx = _update_gradient(m, d, Context.create(m, d, grad=False), arrow)
+    ctx = ctx.replace(search=-ctx.Mgrad)
+    if m.opt.iterations == 1:
+        ctx = body(ctx)
+    else:
+        ctx = jax.lax.while_loop(cond, body, ctx)
+    return d.tree_replace({"qfrc_constraint": ctx.qfrc_constraint, "qacc": ctx.qacc,
+                           "_impl.efc_force": ctx.efc_force})
+
+
+def step(m: mjx.Model, d: mjx.Data, arrow: ArrowLayout) -> mjx.Data:
+    """`mjx.step` (forward dynamics, then semi-implicit Euler) with the arrow Newton solve."""
+    if m.opt.integrator != mujoco.mjtIntegrator.mjINT_EULER:
+        raise ValueError("newton.step integrates with Euler only")
+    d = mjx.fwd_position(m, d)
+    d = mjx.sensor_pos(m, d)
+    d = mjx.fwd_velocity(m, d)
+    d = mjx.sensor_vel(m, d)
+    d = mjx.fwd_actuation(m, d)
+    d = mjx.fwd_acceleration(m, d)
+    if d._impl.efc_J.size == 0:
+        d = d.replace(qacc=d.qacc_smooth)
+    else:
+        d = solve(m, d, arrow)
+        d = mjx.sensor_acc(m, d)
+    return mjx.euler(m, d)
