@@ -1,0 +1,83 @@
+"""The arrow Newton solve (snake_mjx/newton.py) against MJX's dense one, on a soft-floor state."""
+
+import warnings
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+from mujoco import mjx
+from mujoco.mjx._src import solver as mjx_solver
+from mujoco.mjx._src import support
+
+from snake_mjx import newton
+from snake_mjx.config import ModelConfig, SimConfig
+from snake_mjx.sim import Simulator
+
+
+@pytest.fixture(scope="module")
+def pressed():
+    """The straight robot at rest on the soft floor (cap 160 keeps the program small), with a
+    random velocity on its dofs so that contacts slide and friction rows are active both ways."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)  # the contact cap's warning
+        sim = Simulator(ModelConfig(sim=SimConfig(max_contact_points=160, newton_hessian="arrow")))
+    mx = sim.model_for(sim.default_params)
+    state = jax.jit(sim.init)(mx)
+    d = state.data
+    robot = sim.arrow.robot_dof
+    kick = np.random.default_rng(0).normal(0.0, 0.3, robot.size).astype(np.float32)
+    d = d.replace(qvel=d.qvel.at[robot].add(kick))
+    d, pool = jax.jit(sim.pool.update)(d, state.pool)
+    return sim, jax.jit(sim.pool.place)(mx, pool), d
+
+
+def _directions(m, d, arrow):
+    d = mjx.fwd_position(m, d)
+    d = mjx.fwd_velocity(m, d)
+    d = mjx.fwd_actuation(m, d)
+    d = mjx.fwd_acceleration(m, d)
+    ctx = mjx_solver.Context.create(m, d, grad=False)
+    grad = ctx.Ma - d.qfrc_smooth - ctx.qfrc_constraint
+    jac = d._impl.efc_J
+    hessian = support.full_m(m, d) + (jac.T * d._impl.efc_D * ctx.active) @ jac
+    dense = jax.scipy.linalg.cho_solve(jax.scipy.linalg.cho_factor(hessian), grad)
+    return dense, newton.arrow_hessian_solve(m, d, ctx.active, grad, arrow), ctx.active.sum()
+
+
+def test_arrow_direction_equals_dense_cholesky(pressed):
+    sim, m, d = pressed
+    dense, arrow, n_active = jax.jit(lambda m, d: _directions(m, d, sim.arrow))(m, d)
+    assert n_active > 100  # the robot presses many blocks: the block part of H is not trivial
+    dense, arrow = np.asarray(dense), np.asarray(arrow)
+    assert np.all(np.isfinite(arrow))
+    assert np.linalg.norm(arrow - dense) <= 1e-3 * np.linalg.norm(dense)
+    blocks = sim.arrow.block_dof
+    assert np.linalg.norm(dense[blocks]) > 0.1 * np.linalg.norm(dense)  # blocks take part
+
+
+def test_arrow_step_equals_mjx_step(pressed):
+    sim, m, d = pressed
+    both = jax.jit(lambda m, d: (mjx.step(m, d), newton.step(m, d, sim.arrow)))
+    reference, arrow = both(m, d)
+    scale = np.linalg.norm(np.asarray(reference.qacc))
+    assert np.linalg.norm(np.asarray(arrow.qacc - reference.qacc)) <= 1e-4 * scale
+    np.testing.assert_allclose(arrow.qpos, reference.qpos, atol=1e-6)
+    np.testing.assert_allclose(arrow.qfrc_constraint, reference.qfrc_constraint,
+                               atol=1e-4 * float(jnp.abs(reference.qfrc_constraint).max()))
+
+
+def test_arrow_layout_rejects_coupled_dofs(pressed):
+    sim, _, _ = pressed
+    # a robot joint's dof is coupled to the chain through M: not a block dof
+    with pytest.raises(ValueError, match="world child"):
+        newton.arrow_layout(sim.mj_model, np.append(sim.layout.block_dof.ravel(),
+                                                    sim.layout.joint_dof[0]))
+    with pytest.raises(ValueError, match="lie in"):
+        newton.arrow_layout(sim.mj_model, [sim.mj_model.nv])
+
+
+@pytest.mark.parametrize("kw", [{"solver": "CG"}, {"cone": "elliptic"}, {"newton_hessian": "x"}])
+def test_arrow_config_rejects_what_it_cannot_solve(kw):
+    with pytest.raises(ValueError):
+        SimConfig(**{"newton_hessian": "arrow", **kw})
