@@ -33,10 +33,12 @@ def main(argv=None) -> None:
     p.add_argument("--solver", default="Newton")
     p.add_argument("--iterations", type=int, default=4)
     p.add_argument("--cap", type=int, default=160, help="max_contact_points")
+    p.add_argument("--newton-hessian", default="dense", help="dense (MJX) or arrow (newton.py)")
     p.add_argument("--out", default="experiments/results/batch_sensitivity.jsonl")
     a = p.parse_args(argv)
     cfg = ModelConfig(floor=FloorConfig(kind="soft"),
-                      sim=SimConfig(solver=a.solver, iterations=a.iterations, max_contact_points=a.cap))
+                      sim=SimConfig(solver=a.solver, iterations=a.iterations, max_contact_points=a.cap,
+                                    newton_hessian=a.newton_hessian))
     ro = Rollout(Simulator(cfg), objective=ObjectiveConfig(duration=1.0))
     paper = jnp.asarray(load_params(PAPER_SOFT), jnp.float32)
     scale = 1 + 0.2 * jax.random.normal(jax.random.PRNGKey(1), (8, 10))
@@ -47,6 +49,7 @@ def main(argv=None) -> None:
     batch = fn(params, keys)
     rel = [abs(float(fn(params[i:i + 1], keys[i:i + 1]).f[0]) / float(batch.f[i]) - 1) for i in range(4)]
     row = {"solver": a.solver, "iterations": a.iterations, "cap": a.cap,
+           "newton_hessian": a.newton_hessian,
            "f_batch": [float(x) for x in batch.f[:4]], "rel_diff_alone_vs_batch8": rel,
            "seconds": time.time() - t0}
     print(json.dumps(row))

@@ -175,12 +175,13 @@ class SimConfig:
     ls_iterations: int = 6
     tolerance: float = 1e-10  # never met in float32: every step runs all iterations (no jumps)
     cone: str = "pyramidal"
-    # How Newton solves for its search direction: "dense" is MJX's Cholesky of the full nv x nv
-    # Hessian; "arrow" the same Newton iterates through the Schur complement of the robot's 34
-    # dofs, exploiting that block dofs couple to nothing but the robot (snake_mjx/newton.py):
-    # equal to round-off, 4.8x faster on the soft floor's CPU step. "dense" stays the default so
-    # that every committed search (whose saved config lacks this key) resumes bit for bit.
-    newton_hessian: str = "dense"
+    # How Newton solves for its search direction: "arrow" runs MJX's Newton iterates with the
+    # soft floor's Hessian solved through the Schur complement of the robot's 34 dofs (block dofs
+    # couple to nothing but the robot; snake_mjx/newton.py): equal to round-off, 5.4-6.5x faster
+    # a soft CPU step. "dense" is MJX's Cholesky of all nv x nv. The hard floor has no block dofs,
+    # so there both are MJX's own solve; CG and elliptic cones ignore it. Runs saved before session 10 used "dense" and keep it
+    # when resumed (configfile.LEGACY_VALUES).
+    newton_hessian: str = "arrow"
     # 0 disables MJX's contact cap (every pair's contact is kept). A cap keeps the deepest contacts
     # of a condim group, the ground plane's included: below the number pressing at once it drops
     # support (160: a straight robot at rest sinks 50% deeper at 8.75e3 Pa and into the ground at
@@ -197,9 +198,11 @@ class SimConfig:
             raise ValueError(f"cone must be pyramidal or elliptic, got {self.cone!r}")
         if self.newton_hessian not in ("dense", "arrow"):
             raise ValueError(f"newton_hessian must be dense or arrow, got {self.newton_hessian!r}")
-        if self.newton_hessian == "arrow" and (self.solver != "Newton" or self.cone != "pyramidal"):
-            raise ValueError("newton_hessian = 'arrow' needs solver = 'Newton' and pyramidal cones, "
-                             f"got {self.solver!r} with {self.cone!r} cones")
+
+    def uses_arrow(self, has_blocks: bool) -> bool:
+        """Whether a step of this floor runs newton.py's arrow solve (Newton, pyramidal, blocks)."""
+        return (self.newton_hessian == "arrow" and has_blocks and self.solver == "Newton"
+                and self.cone == "pyramidal")
 
 
 @dataclasses.dataclass(frozen=True)

@@ -17,6 +17,14 @@ from typing import Any
 from snake_mjx.config import SearchConfig
 
 
+RESOLVED_HEADER = "# snake_mjx search configuration (every value resolved)"
+
+# Fields added after saved (resolved) configs existed, with the value all of those ran with.
+LEGACY_VALUES = {
+    ("sim", "newton_hessian"): "dense",  # session 10: the default became "arrow" (newton.py)
+}
+
+
 class ConfigError(ValueError):
     """A configuration that cannot be used as it is (the message is one line for the user)."""
 
@@ -97,6 +105,10 @@ def loads(text: str, base: SearchConfig = SearchConfig(), source: str = "config"
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as e:
         raise ConfigError(f"{source} is not valid TOML: {e}") from None
+    if text.startswith(RESOLVED_HEADER):  # a run's saved config: fill in what it predates
+        for (section, key), value in LEGACY_VALUES.items():
+            if isinstance(data.get(section, {}), dict):
+                data.setdefault(section, {}).setdefault(key, value)
     return apply(base, data)
 
 
@@ -135,7 +147,7 @@ def _toml_value(v) -> str:
 
 def dumps(cfg: SearchConfig) -> str:
     """Every resolved value of `cfg` as TOML; `loads(dumps(cfg)) == cfg`."""
-    lines = ["# snake_mjx search configuration (every value resolved)"]
+    lines = [RESOLVED_HEADER]
     for section, values in to_dict(cfg).items():
         lines += ["", f"[{section}]"] + [f"{k} = {_toml_value(v)}" for k, v in values.items()]
     return "\n".join(lines) + "\n"

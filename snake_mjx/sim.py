@@ -48,7 +48,7 @@ class Simulator:
         self.default_params = floor_params(cfg.floor, cfg.robot)
         self.arrow: Optional[newton.ArrowLayout] = (
             newton.arrow_layout(self.mj_model, self.layout.block_dof)
-            if cfg.sim.newton_hessian == "arrow" else None)
+            if cfg.sim.uses_arrow(self.layout.block_dof.size > 0) else None)
 
     # ---- pure functions -------------------------------------------------------------------
     def model_for(self, params: FloorParams) -> mjx.Model:

@@ -77,7 +77,11 @@ def test_arrow_layout_rejects_coupled_dofs(pressed):
         newton.arrow_layout(sim.mj_model, [sim.mj_model.nv])
 
 
-@pytest.mark.parametrize("kw", [{"solver": "CG"}, {"cone": "elliptic"}, {"newton_hessian": "x"}])
-def test_arrow_config_rejects_what_it_cannot_solve(kw):
-    with pytest.raises(ValueError):
-        SimConfig(**{"newton_hessian": "arrow", **kw})
+def test_arrow_runs_only_where_it_applies():
+    assert SimConfig().uses_arrow(has_blocks=True)  # the soft floor's default
+    assert not SimConfig().uses_arrow(has_blocks=False)  # hard floor: MJX's own solve
+    assert not SimConfig(solver="CG").uses_arrow(True)
+    assert not SimConfig(cone="elliptic").uses_arrow(True)
+    assert not SimConfig(newton_hessian="dense").uses_arrow(True)
+    with pytest.raises(ValueError, match="newton_hessian"):
+        SimConfig(newton_hessian="sparse")

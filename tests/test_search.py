@@ -161,6 +161,16 @@ def test_config_file_round_trip_and_errors():
         loads("[ga]\npopulation = 3.5\n")
 
 
+def test_saved_config_from_before_a_new_field_keeps_its_old_value():
+    """A run saved before `sim.newton_hessian` existed ran MJX's dense solve and must resume with
+    it; a hand-written config without the key gets the new default."""
+    old_text = "\n".join(line for line in dumps(SearchConfig()).splitlines()
+                         if not line.startswith("newton_hessian"))
+    assert loads(old_text).sim.newton_hessian == "dense"
+    assert loads("[sim]\niterations = 4\n").sim.newton_hessian == "arrow"
+    assert loads(dumps(SearchConfig())).sim.newton_hessian == "arrow"
+
+
 @pytest.mark.parametrize("path", sorted((Path(__file__).parents[1] / "experiments" / "configs").glob("*.toml")),
                          ids=lambda p: p.name)
 def test_every_experiment_config_loads(path):
