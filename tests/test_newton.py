@@ -42,16 +42,21 @@ def _directions(m, d, arrow):
     jac = d._impl.efc_J
     hessian = support.full_m(m, d) + (jac.T * d._impl.efc_D * ctx.active) @ jac
     dense = jax.scipy.linalg.cho_solve(jax.scipy.linalg.cho_factor(hessian), grad)
-    return dense, newton.arrow_hessian_solve(m, d, ctx.active, grad, arrow), ctx.active.sum()
+    return (dense, newton.arrow_hessian_solve(m, d, ctx.active, grad, arrow), ctx.active.sum(),
+            hessian, grad)
 
 
 def test_arrow_direction_equals_dense_cholesky(pressed):
     sim, m, d = pressed
-    dense, arrow, n_active = jax.jit(lambda m, d: _directions(m, d, sim.arrow))(m, d)
+    dense, arrow, n_active, hessian, grad = jax.jit(lambda m, d: _directions(m, d, sim.arrow))(m, d)
     assert n_active > 100  # the robot presses many blocks: the block part of H is not trivial
     dense, arrow = np.asarray(dense), np.asarray(arrow)
     assert np.all(np.isfinite(arrow))
     assert np.linalg.norm(arrow - dense) <= 1e-3 * np.linalg.norm(dense)
+    # against the float64 solve of the same (float32) system, the arrow solve is no less exact
+    exact = np.linalg.solve(np.asarray(hessian, np.float64), np.asarray(grad, np.float64))
+    err_arrow, err_dense = (np.linalg.norm(x - exact) for x in (arrow, dense))
+    assert err_arrow <= max(2 * err_dense, 1e-6 * np.linalg.norm(exact)), (err_arrow, err_dense)
     blocks = sim.arrow.block_dof
     assert np.linalg.norm(dense[blocks]) > 0.1 * np.linalg.norm(dense)  # blocks take part
 
