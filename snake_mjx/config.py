@@ -179,8 +179,8 @@ class SimConfig:
     # soft floor's Hessian solved through the Schur complement of the robot's 34 dofs (block dofs
     # couple to nothing but the robot; snake_mjx/newton.py): equal to round-off, 5.4-6.5x faster
     # a soft CPU step. "dense" is MJX's Cholesky of all nv x nv. The hard floor has no block dofs,
-    # so there both are MJX's own solve; CG and elliptic cones ignore it. Runs saved before session 10 used "dense" and keep it
-    # when resumed (configfile.LEGACY_VALUES).
+    # so there both are MJX's own solve; CG and elliptic cones ignore it. Runs saved before
+    # session 10 used "dense" and keep it when resumed (configfile.LEGACY_VALUES).
     newton_hessian: str = "arrow"
     # 0 disables MJX's contact cap (every pair's contact is kept). A cap keeps the deepest contacts
     # of a condim group, the ground plane's included: below the number pressing at once it drops

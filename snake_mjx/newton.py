@@ -50,9 +50,11 @@ class ArrowLayout(NamedTuple):
 def arrow_layout(mj_model: mujoco.MjModel, block_dof: np.ndarray) -> ArrowLayout:
     """Check that `block_dof` give an arrow-shaped Hessian and return the index arrays.
 
-    Raises ValueError if a block dof couples to any other dof through M (its body is not a direct
-    child of the world with one dof), or if the model's constraints are not ones this solver
-    handles (pyramidal cones, Newton, no equality constraints touching blocks).
+    Raises ValueError where the structure does not hold: a block dof that couples to another dof
+    through M (its body is not a world child with this one dof), or a constraint row that could
+    touch two block dofs (a contact pair of two block geoms, a block geom in automatic collision,
+    a tendon through a block joint, any equality constraint), or elliptic cones (MJX's elliptic
+    Hessian adds per-contact cone blocks that this solve does not form).
     """
     block_dof = np.unique(np.asarray(block_dof, np.int64).ravel())
     nv = mj_model.nv
@@ -71,6 +73,19 @@ def arrow_layout(mj_model: mujoco.MjModel, block_dof: np.ndarray) -> ArrowLayout
         body = mj_model.dof_bodyid[dof]
         if mj_model.body_parentid[body] != 0 or mj_model.body_dofnum[body] != 1:
             raise ValueError(f"dof {dof} (body {body}) is not the single dof of a world child")
+    block_body = np.zeros(mj_model.nbody, bool)
+    block_body[mj_model.dof_bodyid[block_dof]] = True
+    on_block = block_body[mj_model.geom_bodyid]  # (ngeom,)
+    if np.any(on_block[mj_model.pair_geom1] & on_block[mj_model.pair_geom2]):
+        raise ValueError("a contact pair joins two block geoms: its rows touch two block dofs")
+    if np.any(on_block & ((mj_model.geom_contype | mj_model.geom_conaffinity) != 0)):
+        raise ValueError("block geoms must collide through explicit <pair>s only (contype = "
+                         "conaffinity = 0), so that no automatic contact joins two blocks")
+    block_joint = np.zeros(mj_model.njnt, bool)
+    block_joint[mj_model.dof_jntid[block_dof]] = True
+    joint_wraps = mj_model.wrap_type == mujoco.mjtWrap.mjWRAP_JOINT
+    if np.any(block_joint[mj_model.wrap_objid[joint_wraps]]):
+        raise ValueError("a tendon runs through a block joint")
     # Lower-triangle (i, j) entries of M in MuJoCo's sparse pattern (M_rowadr/M_rownnz/M_colind),
     # addressed as MJX stores M: that CSR order when it is sparse (nv >= 60), row-major otherwise.
     sparse = support.is_sparse(mj_model)

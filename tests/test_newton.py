@@ -1,5 +1,6 @@
 """The arrow Newton solve (snake_mjx/newton.py) against MJX's dense one, on a soft-floor state."""
 
+import copy
 import warnings
 
 import jax
@@ -80,6 +81,17 @@ def test_arrow_layout_rejects_coupled_dofs(pressed):
                                                     sim.layout.joint_dof[0]))
     with pytest.raises(ValueError, match="lie in"):
         newton.arrow_layout(sim.mj_model, [sim.mj_model.nv])
+    blocks = sim.layout.block_dof.ravel()
+    block_geoms = np.flatnonzero(np.isin(sim.mj_model.geom_bodyid, sim.layout.block_body.ravel()))
+    colliding = copy.deepcopy(sim.mj_model)  # a block that collides automatically with others
+    colliding.geom_contype[block_geoms[0]] = 1
+    with pytest.raises(ValueError, match="explicit"):
+        newton.arrow_layout(colliding, blocks)
+    paired = copy.deepcopy(sim.mj_model)  # a contact pair of two blocks
+    paired.pair_geom1[0], paired.pair_geom2[0] = block_geoms[0], block_geoms[1]
+    with pytest.raises(ValueError, match="two block geoms"):
+        newton.arrow_layout(paired, blocks)
+    newton.arrow_layout(sim.mj_model, blocks)  # the model itself passes
 
 
 def test_arrow_runs_only_where_it_applies():
