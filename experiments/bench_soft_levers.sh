@@ -5,7 +5,7 @@
 set -uo pipefail
 out=${1:-bench_out}
 mkdir -p "$out"
-B="python3 -m snake_mjx.bench --floors soft --steps 100"
+B="python3 -m snake_mjx.bench --floors soft --steps 100 --newton-hessian dense"  # as measured (session 1)
 # the contact cap and 24 slots per link, Newton, with the full 2 s rollout (CPG + physics +
 # fitness), and the 16-core C pool on the full static field (500 steps, and 1 s controller rollouts)
 $B --solvers Newton --batches 256 --max-contact-points 160 --slots-per-link 24 \

@@ -99,7 +99,9 @@ def main(argv=None) -> int:
     names = a.only.split(",") if a.only else list(LEVERS)
     for name in names:
         lv = LEVERS[name]
-        cfg = ModelConfig(floor=FloorConfig(**lv.get("floor", {})), sim=SimConfig(**lv.get("sim", {})))
+        # levers on MJX's own dense Newton step (as they were measured) unless they name the arrow
+        sim_kw = {"newton_hessian": "dense", **lv.get("sim", {})}
+        cfg = ModelConfig(floor=FloorConfig(**lv.get("floor", {})), sim=SimConfig(**sim_kw))
         cone = cfg.sim.cone
         if cone not in refs:
             refs[cone] = reference(ModelConfig(sim=SimConfig(cone=cone)), targets)

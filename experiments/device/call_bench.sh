@@ -17,6 +17,8 @@
 #             soft and hard profiles beside them (session 9); session 10 adds the arrow Newton
 #             solve (--newton-hessian arrow, snake_mjx/newton.py) and drops the rows that failed
 #             the fidelity check or are model changes (Newton 1, elliptic, 24 slots, cap 384).
+# Since session 10 the package's default soft step is the arrow solve, so every row and stage
+# that means MJX's own dense Newton says --newton-hessian dense (the stages above ran so).
 # steps and rollouts ran in session 7 (docs/benchmarks.md; rollouts as the same commands inline).
 # The C pools run first in each stage (seconds); bench.py keeps every row it has measured. Stage
 # ends are absolute times (s since the call started).
@@ -26,37 +28,37 @@ bench() { local until=$1; shift
   echo "== bench $* done at $SECONDS s"; }
 case "${1:-steps}" in
   steps)
-    bench ${SOFT_UNTIL:-330} --floors soft --solvers Newton --max-contact-points 160 \
+    bench ${SOFT_UNTIL:-330} --floors soft --solvers Newton --newton-hessian dense --max-contact-points 160 \
       --batches 1024,8192 --steps 5 --c-steps 300 --out $OUT/bench_soft_steps.json
     bench ${LIMIT:-585} --floors hard --solvers Newton --rollouts 1024,4096 --duration 30 \
       --c-duration 2 --batches '' --out $OUT/bench_hard_rollouts30.json ;;
   rollouts)
-    bench ${SOFT_UNTIL:-205} --floors soft --solvers Newton --max-contact-points 160 \
+    bench ${SOFT_UNTIL:-205} --floors soft --solvers Newton --newton-hessian dense --max-contact-points 160 \
       --rollouts 256 --duration 1 --c-duration 1 --batches '' --out $OUT/bench_soft_rollouts256.json
     bench ${LIMIT:-395} --floors hard --solvers Newton --rollouts 4096 --duration 30 --no-c \
       --batches '' --out $OUT/bench_hard_rollouts30_4096.json ;;
   profile)
     bench ${HARD_UNTIL:-200} --floors hard --solvers Newton --profile 64 --steps 200 --batches '' \
       --no-c --out $OUT/bench_hard_profile64.json
-    bench ${LIMIT:-585} --floors soft --solvers Newton --max-contact-points 160 --profile 64 \
+    bench ${LIMIT:-585} --floors soft --solvers Newton --newton-hessian dense --max-contact-points 160 --profile 64 \
       --steps 20 --batches '' --no-c --out $OUT/bench_soft_profile64.json ;;
   caps)
     until=0
     for cap in 160 256 384; do
       until=$(( until + ${CAP_S:-190} ))
-      bench $until --floors soft --solvers Newton --max-contact-points $cap --batches 64 --steps 10 \
+      bench $until --floors soft --solvers Newton --newton-hessian dense --max-contact-points $cap --batches 64 --steps 10 \
         --no-c --out $OUT/bench_soft_cap${cap}_step64.json
     done ;;
   levers)
     # name|bench arguments; every row on the soft floor, batch 64 unless it says otherwise
     rows=(
-      "cap160|--max-contact-points 160"
-      "cap256|--max-contact-points 256"
-      "cap160_newton2|--max-contact-points 160 --iterations 2"
-      "cap160_ls3|--max-contact-points 160 --ls-iterations 3"
+      "cap160|--max-contact-points 160 --newton-hessian dense"
+      "cap256|--max-contact-points 256 --newton-hessian dense"
+      "cap160_newton2|--max-contact-points 160 --newton-hessian dense --iterations 2"
+      "cap160_ls3|--max-contact-points 160 --newton-hessian dense --ls-iterations 3"
       "cap160_cg8|--max-contact-points 160 --solvers CG --iterations 8"
-      "cap160_dt4ms|--max-contact-points 160 --timestep 0.004"
-      "cap160_b256|--max-contact-points 160 --batches 256"
+      "cap160_dt4ms|--max-contact-points 160 --newton-hessian dense --timestep 0.004"
+      "cap160_b256|--max-contact-points 160 --newton-hessian dense --batches 256"
       "cap160_arrow|--max-contact-points 160 --newton-hessian arrow"
       "cap256_arrow|--max-contact-points 256 --newton-hessian arrow"
       "nocap_arrow|--max-contact-points 0 --newton-hessian arrow"
