@@ -37,7 +37,8 @@ def sinkage(cfg: ModelConfig, com_z: float) -> float:
 
 
 def mjx_at_rest(cap: int, E: float) -> dict:
-    cfg = ModelConfig(floor=FloorConfig(youngs_modulus=E), sim=SimConfig(max_contact_points=cap, newton_hessian="dense"))  # as measured
+    cfg = ModelConfig(floor=FloorConfig(youngs_modulus=E),  # MJX's dense solve, as measured
+                      sim=SimConfig(max_contact_points=cap, newton_hessian="dense"))
     sim = Simulator(cfg)
     mx = sim.model_for(sim.default_params)
     t0 = time.perf_counter()
