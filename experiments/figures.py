@@ -216,6 +216,27 @@ def c_checks_md(results: Path) -> str:
     return head + "\n".join(lines) + f"\n\nmean ± standard deviation over the runs that did not diverge; moved: |d| > {MOVED_M} m in T."
 
 
+def evaluations_md(results: Path) -> str:
+    """Every `python -m snake_mjx.evaluate ... --out evaluate_*.json` kept in the results: f, V, P
+    over its runs (its own seeded perturbations, not validate.py's keys)."""
+    head = ("| file | floor | feedback | T (s) | f per run | f (mean ± sd; median) | V (m/s) | P (W) | moved | diverged |\n"
+            "| --- | --- | --- | ---: | --- | ---: | ---: | ---: | ---: | ---: |\n")
+    lines = []
+    for path in sorted(results.glob("evaluate_*.json")):
+        d = json.loads(path.read_text())
+        ok = [r for r in d["runs"] if not r["diverged"]]
+        f, V, P = (np.array([r[k] for r in ok]) for k in ("f", "V", "P"))
+        stats = (f"{f.mean():.4g} ± {f.std():.3g}; {np.median(f):.4g} | {V.mean():.4f} ± {V.std():.4f} | "
+                 f"{P.mean():.1f} ± {P.std():.1f}") if ok else "- | - | -"
+        moved = sum(r["displacement"] > MOVED_M for r in ok)
+        per_run = ", ".join("diverged" if r["diverged"] else f"{r['f']:.4g}" for r in d["runs"])
+        lines.append(f"| `{path.stem}` | {d['floor']} | {'on' if d['feedback'] else 'off'} | "
+                     f"{d['duration']:g} | {per_run} | {stats} | "
+                     f"{moved}/{len(d['runs'])} | {len(d['runs']) - len(ok)} |")
+    return head + "\n".join(lines) + ("\n\nmean ± standard deviation over the runs that did not "
+                                      f"diverge; moved: |d| > {MOVED_M} m in T.")
+
+
 def validation_md(stats: dict, names: list[str], floors=("soft", "hard")) -> str:
     head = ("| parameters | " + " | ".join(f"f on {fl} | median f | moved | V on {fl} (m/s) | P on {fl} (W)"
                                           for fl in floors) + " |\n| --- |" + " ---: |" * (5 * len(floors)) + "\n")
@@ -423,7 +444,8 @@ def main(argv=None) -> int:
     a = p.parse_args(argv)
     a.figures.mkdir(parents=True, exist_ok=True)
     written = [fig11(a.results, a.figures)]
-    blocks = {"table1": table1(a.results), "c_checks": c_checks_md(a.results)}
+    blocks = {"table1": table1(a.results), "c_checks": c_checks_md(a.results),
+              "evaluations": evaluations_md(a.results)}
     val = a.results / "validation.csv"
     if val.exists():
         stats = validation_table(read_csv(val))
