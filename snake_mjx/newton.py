@@ -69,12 +69,14 @@ def arrow_layout(mj_model: mujoco.MjModel, block_dof: np.ndarray) -> ArrowLayout
     robot_dof = np.flatnonzero(~is_block)
     pos = np.full(nv, -1)
     pos[robot_dof] = np.arange(robot_dof.size)
-    for dof in block_dof:  # a block body: child of the world, moved by this one dof
-        body = mj_model.dof_bodyid[dof]
-        if mj_model.body_parentid[body] != 0 or mj_model.body_dofnum[body] != 1:
-            raise ValueError(f"dof {dof} (body {body}) is not the single dof of a world child")
+    body = mj_model.dof_bodyid[block_dof]  # a block body: child of the world, moved by this one dof
+    bad = (mj_model.body_parentid[body] != 0) | (mj_model.body_dofnum[body] != 1)
+    if np.any(bad):
+        dof = block_dof[np.argmax(bad)]
+        raise ValueError(f"dof {dof} (body {mj_model.dof_bodyid[dof]}) is not the single dof of a "
+                         "world child")
     block_body = np.zeros(mj_model.nbody, bool)
-    block_body[mj_model.dof_bodyid[block_dof]] = True
+    block_body[body] = True
     on_block = block_body[mj_model.geom_bodyid]  # (ngeom,)
     if np.any(on_block[mj_model.pair_geom1] & on_block[mj_model.pair_geom2]):
         raise ValueError("a contact pair joins two block geoms: its rows touch two block dofs")
@@ -86,28 +88,25 @@ def arrow_layout(mj_model: mujoco.MjModel, block_dof: np.ndarray) -> ArrowLayout
     joint_wraps = mj_model.wrap_type == mujoco.mjtWrap.mjWRAP_JOINT
     if np.any(block_joint[mj_model.wrap_objid[joint_wraps]]):
         raise ValueError("a tendon runs through a block joint")
-    # Lower-triangle (i, j) entries of M in MuJoCo's sparse pattern (M_rowadr/M_rownnz/M_colind),
-    # addressed as MJX stores M: that CSR order when it is sparse (nv >= 60), row-major otherwise.
-    sparse = support.is_sparse(mj_model)
-    rows, cols, adrs = [], [], []
-    for i in range(nv):
-        start, n = mj_model.M_rowadr[i], mj_model.M_rownnz[i]
-        for k in range(n):
-            j = mj_model.M_colind[start + k]
-            rows.append(i), cols.append(j), adrs.append(start + k if sparse else i * nv + j)
-    rows, cols, adrs = (np.asarray(x, np.int64) for x in (rows, cols, adrs))
+    # Lower-triangle (i, j) entries of M in MuJoCo's sparse pattern, row by row (as MJX's
+    # support.full_m reads them), addressed as MJX stores M: in that order when it is sparse
+    # (nv >= 60), row-major otherwise.
+    rows = np.repeat(np.arange(nv), mj_model.M_rownnz)
+    cols = np.asarray(mj_model.M_colind, np.int64)
+    adrs = np.arange(rows.size) if support.is_sparse(mj_model) else rows * nv + cols
     off_diag = rows != cols
     if np.any(off_diag & (is_block[rows] | is_block[cols])):
         raise ValueError("a block dof couples to another dof through the mass matrix")
     robot = ~is_block[rows]
-    diag_adr = {int(r): int(a) for r, a in zip(rows[~off_diag], adrs[~off_diag])}
+    diag_adr = np.zeros(nv, np.int64)
+    diag_adr[rows[~off_diag]] = adrs[~off_diag]
     return ArrowLayout(
         robot_dof=robot_dof,
         block_dof=block_dof,
         rr_row=pos[rows[robot]],
         rr_col=pos[cols[robot]],
         rr_adr=adrs[robot],
-        block_diag_adr=np.asarray([diag_adr[int(b)] for b in block_dof], np.int64),
+        block_diag_adr=diag_adr[block_dof],
     )
 
 
@@ -183,16 +182,22 @@ def solve(m: mjx.Model, d: mjx.Data, arrow: ArrowLayout) -> mjx.Data:
                            "_impl.efc_force": ctx.efc_force})
 
 
-def step(m: mjx.Model, d: mjx.Data, arrow: ArrowLayout) -> mjx.Data:
-    """`mjx.step` (forward dynamics, then semi-implicit Euler) with the arrow Newton solve."""
-    if m.opt.integrator != mujoco.mjtIntegrator.mjINT_EULER:
-        raise ValueError("newton.step integrates with Euler only")
+def smooth_dynamics(m: mjx.Model, d: mjx.Data) -> mjx.Data:
+    """`mjx.forward` up to the constraint solve: positions, contacts and constraint rows,
+    velocities, actuation, and the unconstrained acceleration (with their sensors)."""
     d = mjx.fwd_position(m, d)
     d = mjx.sensor_pos(m, d)
     d = mjx.fwd_velocity(m, d)
     d = mjx.sensor_vel(m, d)
     d = mjx.fwd_actuation(m, d)
-    d = mjx.fwd_acceleration(m, d)
+    return mjx.fwd_acceleration(m, d)
+
+
+def step(m: mjx.Model, d: mjx.Data, arrow: ArrowLayout) -> mjx.Data:
+    """`mjx.step` (forward dynamics, then semi-implicit Euler) with the arrow Newton solve."""
+    if m.opt.integrator != mujoco.mjtIntegrator.mjINT_EULER:
+        raise ValueError("newton.step integrates with Euler only")
+    d = smooth_dynamics(m, d)
     if d._impl.efc_J.size == 0:
         d = d.replace(qacc=d.qacc_smooth)
     else:

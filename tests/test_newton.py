@@ -34,10 +34,7 @@ def pressed():
 
 
 def _directions(m, d, arrow):
-    d = mjx.fwd_position(m, d)
-    d = mjx.fwd_velocity(m, d)
-    d = mjx.fwd_actuation(m, d)
-    d = mjx.fwd_acceleration(m, d)
+    d = newton.smooth_dynamics(m, d)
     ctx = mjx_solver.Context.create(m, d, grad=False)
     grad = ctx.Ma - d.qfrc_smooth - ctx.qfrc_constraint
     jac = d._impl.efc_J
