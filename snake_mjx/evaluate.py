@@ -2,7 +2,8 @@
 
 Runs `--runs` rollouts at once (one batched device call), each from a seeded perturbation of the
 initial CPG state, as the paper's five validation runs per condition; prints one line per run
-and the mean and standard deviation, and writes them as JSON with `--out`.
+and the mean and standard deviation, and writes them as JSON with `--out`. Progress (simulated
+time reached, elapsed, what is left) goes to stderr every `--progress-every` s of simulated time.
 
     python -m snake_mjx.evaluate --floor soft --params experiments/params/table1_soft.json
 """
@@ -25,7 +26,9 @@ FIELDS = ("f", "V", "P", "displacement", "W")
 
 
 def evaluate(floor: str, params: np.ndarray, *, runs: int = 5, seed: int = 0, duration: float = 30.0,
-             feedback: bool = True) -> dict:
+             feedback: bool = True, progress_every: float = 1.0, log=None) -> dict:
+    """f, V, P, |d|, W of `runs` rollouts of `params` (one batch), with `log(line)` told the
+    simulated time reached every `progress_every` s of it (segments of one device call each)."""
     import jax
     import jax.numpy as jnp
 
@@ -38,7 +41,25 @@ def evaluate(floor: str, params: np.ndarray, *, runs: int = 5, seed: int = 0, du
     keys = jax.random.split(jax.random.PRNGKey(seed), runs)
     batch = jnp.broadcast_to(jnp.asarray(params), (runs, params.size))
     t0 = time.perf_counter()
-    score = jax.jit(lambda p, k: ro.population(p, k, feedback=feedback))(batch, keys)
+
+    first: list[tuple[int, float]] = []  # (steps, time) when the first segment (with its compiles) ended
+
+    def on_segment(done: int, total: int) -> None:
+        if log is None:
+            return
+        spent = time.perf_counter() - t0
+        line = f"t = {done * ro.dt:7.2f} / {total * ro.dt:g} s simulated, {spent:7.1f} s elapsed"
+        if not first:
+            first.append((done, spent))
+            line += " (compiles included)"
+        elif done > first[0][0]:  # the rate of the segments after the first, which compile nothing new
+            rate = (spent - first[0][1]) / (done - first[0][0])
+            line += f", ~{rate * (total - done):.0f} s left"
+        log(line)
+
+    segment_steps = max(1, int(round(progress_every / ro.dt)))
+    score = ro.population_in_segments(batch, keys, feedback=feedback, segment_steps=segment_steps,
+                                      on_segment=on_segment)
     score = jax.device_get(score)
     seconds = time.perf_counter() - t0
     rows = [{k: float(getattr(score, k)[i]) for k in FIELDS} | {"diverged": bool(score.diverged[i])}
@@ -61,18 +82,23 @@ def main(argv=None) -> int:
     p.add_argument("--runs", type=int, default=5, help="runs with perturbed initial CPG states (default 5)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--out", help="write the results as JSON here")
+    p.add_argument("--progress-every", type=float, default=1.0, metavar="S",
+                   help="report progress on stderr every S s of simulated time (default 1)")
     a = p.parse_args(argv)
     if a.runs < 1:
         p.error("--runs must be at least 1")
     if not a.duration > 0:
         p.error("--duration must be positive")
+    if not a.progress_every > 0:
+        p.error("--progress-every must be positive")
     try:
         params = load_params(a.params)
     except ParamsError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
     res = evaluate(a.floor, params, runs=a.runs, seed=a.seed, duration=a.duration,
-                   feedback=not a.no_feedback)
+                   feedback=not a.no_feedback, progress_every=a.progress_every,
+                   log=lambda line: print(line, file=sys.stderr, flush=True))
     print(f"{a.params} on the {a.floor} floor, feedback {'off' if a.no_feedback else 'on'}, "
           f"T = {a.duration:g} s, {a.runs} runs ({res['seconds']:.1f} s on {res['device']})")
     print(f"{'run':>4} {'f':>10} {'V m/s':>9} {'P W':>9} {'|d| m':>8}")

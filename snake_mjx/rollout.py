@@ -8,7 +8,7 @@ side. Only a `Score` per individual leaves the device unless a trace is asked fo
 
 from __future__ import annotations
 
-from typing import NamedTuple, Optional
+from typing import Callable, NamedTuple, Optional
 
 import jax
 import jax.numpy as jnp
@@ -58,11 +58,16 @@ class Rollout:
         zeros = jnp.zeros(self.sim.layout.n_joints)
         return jax.lax.fori_loop(0, self.n_settle, lambda _, s: self.sim.step(mx, s, zeros), state)
 
+    def model_and_network(self, params: jax.Array, floor: Optional[FloorParams] = None):
+        """The floor's model and the individual's Matsuoka network (both cheap to rebuild)."""
+        sim = self.sim
+        mx = sim.model_for(sim.default_params if floor is None else floor)
+        return mx, cpg.network(params, sim.layout.n_joints, self.cpg_cfg)
+
     def start(self, params: jax.Array, key: jax.Array, floor: Optional[FloorParams] = None):
         """(model, network, carry, com at t = 0) of one individual after settling."""
-        sim, lay = self.sim, self.sim.layout
-        mx = sim.model_for(sim.default_params if floor is None else floor)
-        net = cpg.network(params, lay.n_joints, self.cpg_cfg)
+        lay = self.sim.layout
+        mx, net = self.model_and_network(params, floor)
         state0 = self.settle(mx)
         carry = Carry(state0, cpg.init_state(key, lay.n_joints + 1, self.cpg_cfg),
                       jnp.zeros(()), jnp.array(True))
@@ -87,14 +92,18 @@ class Rollout:
                feedback: bool | jax.Array = True, trace: bool = False):
         """Score (and optionally Trace) of one individual. Pure; vmap it for a population."""
         mx, net, carry, com0 = self.start(params, key, floor)
+        carry, tr = self.advance(mx, net, feedback, carry, self.n_steps, trace)
+        result = self.finish(mx, com0, carry)
+        return (result, tr) if trace else result
+
+    def advance(self, mx, net, feedback, carry: Carry, n_steps: int, trace: bool = False):
+        """`n_steps` control steps in a `lax.scan`: (carry, Trace or None)."""
 
         def body(c: Carry, _):
             c, tr = self.control_step(mx, net, feedback, c)
             return c, (tr if trace else None)  # unused trace fields are dropped by XLA
 
-        carry, tr = jax.lax.scan(body, carry, None, length=self.n_steps)
-        result = self.finish(mx, com0, carry)
-        return (result, tr) if trace else result
+        return jax.lax.scan(body, carry, None, length=n_steps)
 
     def finish(self, mx, com0: jax.Array, carry: Carry) -> Score:
         com1 = robot_com(self.sim.layout, mx, carry.sim.data)
@@ -103,8 +112,51 @@ class Rollout:
     def population(self, params: jax.Array, keys: jax.Array, floor: Optional[FloorParams] = None,
                    feedback: bool = True) -> Score:
         """Scores of a population (P, 10 or 15) with keys (P,); `floor` batched (P,) or shared."""
-        floor_axis = None
-        if floor is not None and jnp.ndim(floor.spring_constant) == 1:
-            floor_axis = 0
         fn = lambda p, k, fl: self.single(p, k, fl, feedback)  # noqa: E731
-        return jax.vmap(fn, in_axes=(0, 0, floor_axis))(params, keys, floor)
+        return jax.vmap(fn, in_axes=(0, 0, _floor_axis(floor)))(params, keys, floor)
+
+    def population_in_segments(self, params: jax.Array, keys: jax.Array,
+                               floor: Optional[FloorParams] = None, feedback: bool = True,
+                               segment_steps: int = 500,
+                               on_segment: Optional[Callable[[int, int], None]] = None) -> Score:
+        """`population`, run as several device calls of `segment_steps` control steps each, with
+        `on_segment(steps_done, n_steps)` called on the host after each, so a long rollout can
+        report progress (the searches report per generation; a 30 s soft rollout on a CPU runs
+        for most of an hour). The same control step in the same order: the same Score as
+        `population` to float rounding. Compiles a settle, a segment (and a shorter last one
+        when `segment_steps` does not divide the horizon) and a finish program."""
+        if segment_steps < 1:
+            raise ValueError(f"segment_steps must be at least 1, got {segment_steps}")
+        axes = (0, 0, _floor_axis(floor))
+
+        def begin(p, k, fl):
+            _, _, carry, com0 = self.start(p, k, fl)
+            return carry, com0
+
+        def segment(n):
+            def one(p, fl, c):
+                mx, net = self.model_and_network(p, fl)
+                return self.advance(mx, net, feedback, c, n)[0]
+            return jax.jit(jax.vmap(one, in_axes=(0, axes[2], 0)))
+
+        def end(p, fl, com0, c):
+            return self.finish(self.model_and_network(p, fl)[0], com0, c)
+
+        carry, com0 = jax.jit(jax.vmap(begin, in_axes=axes))(params, keys, floor)
+        programs, done = {}, 0
+        while done < self.n_steps:
+            n = min(segment_steps, self.n_steps - done)
+            if n not in programs:
+                programs[n] = segment(n)
+            carry = jax.block_until_ready(programs[n](params, floor, carry))
+            done += n
+            if on_segment is not None:
+                on_segment(done, self.n_steps)
+        return jax.jit(jax.vmap(end, in_axes=(0, axes[2], 0, 0)))(params, floor, com0, carry)
+
+
+def _floor_axis(floor: Optional[FloorParams]) -> Optional[int]:
+    """vmap axis of a floor: 0 when its parameters are batched (one floor per individual)."""
+    if floor is not None and jnp.ndim(floor.spring_constant) == 1:
+        return 0
+    return None

@@ -16,7 +16,7 @@ HARD = ROOT / "experiments" / "params" / "table1_hard.json"
 def test_evaluate_cli_writes_runs(tmp_path, capsys):
     out = tmp_path / "eval.json"
     assert main(["--floor", "hard", "--params", str(HARD), "--duration", "0.2", "--runs", "2",
-                 "--seed", "3", "--out", str(out)]) == 0
+                 "--seed", "3", "--out", str(out), "--progress-every", "0.1"]) == 0
     res = json.loads(out.read_text())
     assert len(res["runs"]) == 2 and res["floor"] == "hard" and res["feedback"] is True
     for r in res["runs"]:
@@ -24,7 +24,10 @@ def test_evaluate_cli_writes_runs(tmp_path, capsys):
         assert r["f"] == pytest.approx(100 / r["V"] + r["P"], rel=1e-4)  # Eq. 4 with A=100, B=1
     assert res["runs"][0]["f"] != res["runs"][1]["f"]  # perturbed initial CPG states differ
     assert res["params"]["W_y-p"] == pytest.approx(1.40)
-    assert "mean" in capsys.readouterr().out
+    printed = capsys.readouterr()
+    assert "mean" in printed.out
+    progress = [line for line in printed.err.splitlines() if "simulated" in line]
+    assert len(progress) == 2 and progress[-1].startswith("t =    0.20 / 0.2 s simulated")
 
 
 def test_evaluate_rejects_bad_parameter_files(tmp_path):

@@ -51,6 +51,28 @@ def test_individual_alone_equals_inside_batch_and_is_deterministic(hard_rollout)
     assert np.unique(np.asarray(batch.f)).size == 8
 
 
+def test_population_in_segments_equals_one_call(hard_rollout):
+    """The segmented population (evaluate's progress reports) runs the same control steps, with
+    the callback told each step count. The Table 1 individual scores as in one device call to
+    5e-4 (1.2e-4 measured on V; one control step fewer or more would move V and W by 2e-3);
+    random ones may not: the two programs round differently and, as the test
+    above says of batch sizes, the hard floor's contact forces amplify that (up to 6% after 1 s,
+    measured), so for them only finiteness is asserted."""
+    params = random_params(jax.random.PRNGKey(1), 8).at[3].set(load_params("hard"))
+    keys = jax.random.split(jax.random.PRNGKey(2), 8)
+    whole = hard_rollout.population_nofb_jit(params, keys)
+    seen = []
+    parts = hard_rollout.population_in_segments(params, keys, feedback=False, segment_steps=250,
+                                                on_segment=lambda done, total: seen.append((done, total)))
+    n = hard_rollout.n_steps
+    assert seen == [(250, n), (n, n)]
+    assert np.isfinite(parts.f).all() and not parts.diverged.any()
+    for field in ("f", "V", "P", "W", "displacement"):
+        assert float(getattr(parts, field)[3]) == pytest.approx(float(getattr(whole, field)[3]), rel=5e-4)
+    with pytest.raises(ValueError, match="segment_steps"):
+        hard_rollout.population_in_segments(params, keys, segment_steps=0)
+
+
 def test_work_and_speed_match_numpy_recomputation_from_traces(hard_rollout):
     score, tr = hard_rollout.trace_jit(jnp.asarray(load_params("hard")), jax.random.PRNGKey(0))
     obj, dt = hard_rollout.objective, hard_rollout.dt
