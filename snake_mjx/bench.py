@@ -235,7 +235,8 @@ def _profile_stages(sim, mx):
         ("collision", on_data(mjx.collision)),
         ("constraint rows (make_constraint)", on_data(mjx.make_constraint, mjx.transmission)),
         ("velocity, actuation, smooth accel.", on_data(mjx.fwd_velocity, mjx.fwd_actuation,
-                                                       mjx.fwd_acceleration)),
+                                                       mjx.fwd_acceleration if sim.arrow is None
+                                                       else newton.fwd_acceleration)),
         ("constraint solver", on_data(mjx.solve if sim.arrow is None
                                       else lambda m, d: newton.solve(m, d, sim.arrow))),
         ("integrator (Euler)", on_data(mjx.euler)),

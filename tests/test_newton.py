@@ -44,6 +44,19 @@ def _directions(m, d, arrow):
             hessian, grad)
 
 
+def test_applied_body_forces_as_mjx_accumulates_them(pressed):
+    """newton.xfrc_qfrc (O(nbody), the arrow step's smooth forces) equals MJX's per-body Jacobian
+    sum (support.xfrc_accumulate) for random forces and torques on every body of a bent robot
+    on the soft floor; the tests that tow and press the robot through xfrc_applied use it too."""
+    sim, m, d = pressed
+    d = d.replace(qpos=d.qpos.at[sim.layout.joint_qpos].add(0.2))
+    wrench = jax.random.normal(jax.random.PRNGKey(1), d.xfrc_applied.shape)
+    d = jax.jit(mjx.fwd_position)(m, d).replace(xfrc_applied=wrench)
+    ours, mjx_own = jax.jit(newton.xfrc_qfrc)(m, d), jax.jit(support.xfrc_accumulate)(m, d)
+    assert float(jnp.abs(mjx_own).max()) > 1.0
+    np.testing.assert_allclose(np.asarray(ours), np.asarray(mjx_own), atol=1e-5 * float(jnp.abs(mjx_own).max()))
+
+
 def test_arrow_direction_equals_dense_cholesky(pressed):
     sim, m, d = pressed
     dense, arrow, n_active, hessian, grad = jax.jit(lambda m, d: _directions(m, d, sim.arrow))(m, d)
