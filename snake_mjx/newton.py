@@ -121,18 +121,37 @@ def _mass_parts(m: mjx.Model, d: mjx.Data, arrow: ArrowLayout):
     return m_rr, M[arrow.block_diag_adr]
 
 
-def arrow_hessian_solve(m: mjx.Model, d: mjx.Data, active: jax.Array, grad: jax.Array,
-                        arrow: ArrowLayout) -> jax.Array:
-    """H^-1 grad for H = M + J^T diag(D * active) J, through the Schur complement (module doc)."""
-    r, b = arrow.robot_dof, arrow.block_dof
+class RowBlocks(NamedTuple):
+    """The constraint Jacobian split along the arrow, once per step (efc_J is fixed during the
+    solve): its robot columns, and for each row the one block dof it touches and its entry there
+    (block 0 with entry 0 for a row that touches none; `arrow_layout` rules out two)."""
+
+    jac_robot: jax.Array  # (nefc, nr)
+    block: jax.Array  # (nefc,) int: index into arrow.block_dof
+    value: jax.Array  # (nefc,)
+
+
+def row_blocks(d: mjx.Data, arrow: ArrowLayout) -> RowBlocks:
     jac = d._impl.efc_J
+    jac_b = jac[:, arrow.block_dof]
+    block = jnp.argmax(jac_b != 0, axis=1)
+    return RowBlocks(jac[:, arrow.robot_dof], block, jnp.take_along_axis(jac_b, block[:, None], 1)[:, 0])
+
+
+def arrow_hessian_solve(m: mjx.Model, d: mjx.Data, active: jax.Array, grad: jax.Array,
+                        arrow: ArrowLayout, rows: RowBlocks | None = None) -> jax.Array:
+    """H^-1 grad for H = M + J^T diag(D * active) J, through the Schur complement (module doc).
+    The block columns of J enter as one entry per row (`RowBlocks`): B and diag(c) are segment
+    sums over the rows, O(nefc * nr), not the (nr x nefc) @ (nefc x nb) product of the dense
+    block columns (19 M multiply-adds a call at cap 256)."""
+    r, b = arrow.robot_dof, arrow.block_dof
+    rows = row_blocks(d, arrow) if rows is None else rows
     weight = d._impl.efc_D * active
-    jac_r, jac_b = jac[:, r], jac[:, b]
-    weighted_r = weight[:, None] * jac_r
+    weighted_r = weight[:, None] * rows.jac_robot
     m_rr, m_bb = _mass_parts(m, d, arrow)
-    a = m_rr + jac_r.T @ weighted_r  # (nr, nr)
-    coupling = weighted_r.T @ jac_b  # (nr, nb): B
-    c = m_bb + jnp.sum(weight[:, None] * jac_b * jac_b, axis=0)  # (nb,) the block diagonal
+    a = m_rr + rows.jac_robot.T @ weighted_r  # (nr, nr)
+    coupling = jax.ops.segment_sum(weighted_r * rows.value[:, None], rows.block, b.size).T  # (nr, nb): B
+    c = m_bb + jax.ops.segment_sum(weight * rows.value**2, rows.block, b.size)  # (nb,) the block diagonal
     coupling_over_c = coupling / c
     schur = a - coupling_over_c @ coupling.T
     schur = 0.5 * (schur + schur.T)  # as MJX: symmetrise before Cholesky
@@ -143,16 +162,17 @@ def arrow_hessian_solve(m: mjx.Model, d: mjx.Data, active: jax.Array, grad: jax.
     return jnp.zeros_like(grad).at[r].set(x_r).at[b].set(x_b)
 
 
-def _update_gradient(m, d, ctx, arrow: ArrowLayout):
+def _update_gradient(m, d, ctx, arrow: ArrowLayout, rows: RowBlocks):
     """MJX's `_update_gradient` for Newton, with the arrow solve for M / grad."""
     grad = ctx.Ma - d.qfrc_smooth - ctx.qfrc_constraint
-    return ctx.replace(grad=grad, Mgrad=arrow_hessian_solve(m, d, ctx.active, grad, arrow))
+    return ctx.replace(grad=grad, Mgrad=arrow_hessian_solve(m, d, ctx.active, grad, arrow, rows))
 
 
 def solve(m: mjx.Model, d: mjx.Data, arrow: ArrowLayout) -> mjx.Data:
     """`mjx._src.solver.solve` for Newton with pyramidal cones, the search direction from
     `arrow_hessian_solve` (MJX 3.17.0's loop, warm start and stopping rule, unchanged)."""
     Context = mjx_solver.Context
+    rows = row_blocks(d, arrow)
 
     def cond(ctx):
         improvement = mjx_solver._rescale(m, d, ctx.prev_cost - ctx.cost)
@@ -165,7 +185,7 @@ def solve(m: mjx.Model, d: mjx.Data, arrow: ArrowLayout) -> mjx.Data:
     def body(ctx):
         ctx = mjx_solver._linesearch(m, d, ctx)
         ctx = mjx_solver._update_constraint(m, d, ctx)
-        ctx = _update_gradient(m, d, ctx, arrow)
+        ctx = _update_gradient(m, d, ctx, arrow, rows)
         return ctx.replace(search=-ctx.Mgrad, solver_niter=ctx.solver_niter + 1)
 
     qacc = d.qacc_smooth
@@ -174,7 +194,7 @@ def solve(m: mjx.Model, d: mjx.Data, arrow: ArrowLayout) -> mjx.Data:
         smth = Context.create(m, d.replace(qacc=d.qacc_smooth), grad=False)
         qacc = jnp.where(warm.cost < smth.cost, d.qacc_warmstart, d.qacc_smooth)
     d = d.replace(qacc=qacc)
-    ctx = _update_gradient(m, d, Context.create(m, d, grad=False), arrow)
+    ctx = _update_gradient(m, d, Context.create(m, d, grad=False), arrow, rows)
     ctx = ctx.replace(search=-ctx.Mgrad)
     if m.opt.iterations == 1:
         ctx = body(ctx)
