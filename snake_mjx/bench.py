@@ -210,7 +210,7 @@ def _profile_stages(sim, mx):
     Their composition is `Simulator.step` with a fixed joint target (mjx.forward's order)."""
     from mujoco import mjx
 
-    from snake_mjx import newton
+    from snake_mjx import newton, smooth
     from snake_mjx.sim import SimState
 
     def on_data(*fns):
@@ -236,7 +236,7 @@ def _profile_stages(sim, mx):
         ("constraint rows (make_constraint)", on_data(mjx.make_constraint, mjx.transmission)),
         ("velocity, actuation, smooth accel.", on_data(mjx.fwd_velocity, mjx.fwd_actuation,
                                                        mjx.fwd_acceleration if sim.arrow is None
-                                                       else newton.fwd_acceleration)),
+                                                       else smooth.fwd_acceleration)),
         ("constraint solver", on_data(mjx.solve if sim.arrow is None
                                       else lambda m, d: newton.solve(m, d, sim.arrow))),
         ("integrator (Euler)", on_data(mjx.euler)),

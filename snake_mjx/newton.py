@@ -19,7 +19,8 @@ against `mjx.step`).
 
 This reaches into MJX's private solver module (`mujoco.mjx._src.solver`: `Context`,
 `_linesearch`, `_update_constraint`), which is why mujoco and mujoco-mjx are pinned (3.17.0);
-`step` mirrors `mjx.forward` + `mjx.euler` of that version.
+`step` mirrors `mjx.forward` + `mjx.euler` of that version, its smooth part from
+`snake_mjx.smooth`.
 """
 
 from __future__ import annotations
@@ -31,11 +32,11 @@ import jax.numpy as jnp
 import mujoco
 import numpy as np
 from mujoco import mjx
-from mujoco.mjx._src import scan as mjx_scan
-from mujoco.mjx._src import smooth as mjx_smooth
 from mujoco.mjx._src import solver as mjx_solver
 from mujoco.mjx._src import support
 from mujoco.mjx._src.types import DisableBit
+
+from snake_mjx.smooth import smooth_dynamics
 
 
 class ArrowLayout(NamedTuple):
@@ -202,42 +203,6 @@ def solve(m: mjx.Model, d: mjx.Data, arrow: ArrowLayout) -> mjx.Data:
         ctx = jax.lax.while_loop(cond, body, ctx)
     return d.tree_replace({"qfrc_constraint": ctx.qfrc_constraint, "qacc": ctx.qacc,
                            "_impl.efc_force": ctx.efc_force})
-
-
-def xfrc_qfrc(m: mjx.Model, d: mjx.Data) -> jax.Array:
-    """The generalised force of `xfrc_applied` (each body's world force at its centre of mass and
-    torque), as `mjx._src.support.xfrc_accumulate`, in O(nbody + nv) instead of O(nbody * nv).
-
-    Why: MJX builds a full (nv, 3) Jacobian pair per body and sums them (on the soft floor 570
-    bodies x 574 dofs, each behind its own tree scan): 6.2 ms of a ~46 ms CPU step at batch 4 for
-    a force that is zero except in tests. Here each body's force becomes a spatial force about
-    its tree root's subtree centre of mass (MJX's frame for cdof: jacp = v + w x r), the forces are
-    summed up the tree once (as `smooth.rne` sums its body forces), and dof i takes
-    cdof_i . (sum over the subtree of its body)."""
-    force, torque = d.xfrc_applied[:, :3], d.xfrc_applied[:, 3:]
-    arm = d.xipos - d.subtree_com[np.asarray(m.body_rootid)]
-    spatial = jnp.concatenate([torque + jnp.cross(arm, force), force], axis=1)
-    subtree = mjx_scan.body_tree(m, lambda child, f: f if child is None else f + child, "b", "b",
-                                 spatial, reverse=True)
-    return jax.vmap(jnp.dot)(d.cdof, subtree[np.asarray(m.dof_bodyid)])
-
-
-def fwd_acceleration(m: mjx.Model, d: mjx.Data) -> mjx.Data:
-    """`mjx.fwd_acceleration` (all non-constraint forces, then qacc_smooth = M^-1 qfrc_smooth)
-    with the applied body forces accumulated by `xfrc_qfrc`."""
-    qfrc_smooth = d.qfrc_passive - d.qfrc_bias + d.qfrc_actuator + d.qfrc_applied + xfrc_qfrc(m, d)
-    return d.replace(qfrc_smooth=qfrc_smooth, qacc_smooth=mjx_smooth.solve_m(m, d, qfrc_smooth))
-
-
-def smooth_dynamics(m: mjx.Model, d: mjx.Data) -> mjx.Data:
-    """`mjx.forward` up to the constraint solve: positions, contacts and constraint rows,
-    velocities, actuation, and the unconstrained acceleration (with their sensors)."""
-    d = mjx.fwd_position(m, d)
-    d = mjx.sensor_pos(m, d)
-    d = mjx.fwd_velocity(m, d)
-    d = mjx.sensor_vel(m, d)
-    d = mjx.fwd_actuation(m, d)
-    return fwd_acceleration(m, d)
 
 
 def step(m: mjx.Model, d: mjx.Data, arrow: ArrowLayout) -> mjx.Data:

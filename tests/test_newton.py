@@ -1,4 +1,5 @@
-"""The arrow Newton solve (snake_mjx/newton.py) against MJX's dense one, on a soft-floor state."""
+"""The arrow Newton solve (snake_mjx/newton.py) against MJX's dense one, and the arrow step's
+smooth forces (snake_mjx/smooth.py) against MJX's, on a soft-floor state."""
 
 import copy
 import warnings
@@ -11,7 +12,7 @@ from mujoco import mjx
 from mujoco.mjx._src import solver as mjx_solver
 from mujoco.mjx._src import support
 
-from snake_mjx import newton
+from snake_mjx import newton, smooth
 from snake_mjx.config import ModelConfig, SimConfig
 from snake_mjx.sim import Simulator
 
@@ -34,7 +35,7 @@ def pressed():
 
 
 def _directions(m, d, arrow):
-    d = newton.smooth_dynamics(m, d)
+    d = smooth.smooth_dynamics(m, d)
     ctx = mjx_solver.Context.create(m, d, grad=False)
     grad = ctx.Ma - d.qfrc_smooth - ctx.qfrc_constraint
     jac = d._impl.efc_J
@@ -45,14 +46,14 @@ def _directions(m, d, arrow):
 
 
 def test_applied_body_forces_as_mjx_accumulates_them(pressed):
-    """newton.xfrc_qfrc (O(nbody), the arrow step's smooth forces) equals MJX's per-body Jacobian
+    """smooth.xfrc_qfrc (O(nbody + nv), the arrow step's applied forces) equals MJX's per-body Jacobian
     sum (support.xfrc_accumulate) for random forces and torques on every body of a bent robot
     on the soft floor; the tests that tow and press the robot through xfrc_applied use it too."""
     sim, m, d = pressed
     d = d.replace(qpos=d.qpos.at[sim.layout.joint_qpos].add(0.2))
     wrench = jax.random.normal(jax.random.PRNGKey(1), d.xfrc_applied.shape)
     d = jax.jit(mjx.fwd_position)(m, d).replace(xfrc_applied=wrench)
-    ours, mjx_own = jax.jit(newton.xfrc_qfrc)(m, d), jax.jit(support.xfrc_accumulate)(m, d)
+    ours, mjx_own = jax.jit(smooth.xfrc_qfrc)(m, d), jax.jit(support.xfrc_accumulate)(m, d)
     assert float(jnp.abs(mjx_own).max()) > 1.0
     np.testing.assert_allclose(np.asarray(ours), np.asarray(mjx_own), atol=1e-5 * float(jnp.abs(mjx_own).max()))
 
