@@ -16,12 +16,10 @@ import time
 import warnings
 
 import jax
-import jax.numpy as jnp
 from mujoco import mjx
 from mujoco.mjx._src import constraint, passive, smooth, support
 
-from snake_mjx.bench import _model_config
-from snake_mjx.scripted import sidewinding_targets
+from snake_mjx.bench import _model_config, in_contact_state
 from snake_mjx.sim import Simulator
 
 
@@ -52,10 +50,7 @@ def main(argv=None) -> int:
         cfg = _model_config("soft", "Newton", max_contact_points=a.cap, newton_hessian="arrow")
         sim = Simulator(cfg)
     mx = sim.model_for(sim.default_params)
-    targets = jnp.asarray(sidewinding_targets(100, cfg.sim.timestep))
-    state = jax.vmap(lambda _: sim.init(mx))(jnp.arange(a.batch))
-    state = jax.jit(lambda st: jax.lax.scan(
-        lambda s, t: (jax.vmap(lambda si: sim.step(mx, si, t))(s), None), st, targets)[0])(state)
+    state = in_contact_state(sim, mx, a.batch)
     data = jax.jit(jax.vmap(lambda d: mjx.fwd_position(mx, d)))(state.data)
     print(f"soft floor, cap {a.cap}, nv {mx.nv}, nbody {mx.nbody}, batch {a.batch}, {jax.devices()[0]}")
     for name, fn in functions().items():

@@ -243,6 +243,20 @@ def _profile_stages(sim, mx):
     ]
 
 
+def in_contact_state(sim, mx, batch: int):
+    """A batch of `batch` robots after 100 scripted sidewinding steps from rest, so that they
+    stand and slide in contact (the state that the profiles time their stages on)."""
+    import jax
+    import jax.numpy as jnp
+
+    from snake_mjx.scripted import sidewinding_targets
+
+    targets = jnp.asarray(sidewinding_targets(100, sim.cfg.sim.timestep))
+    state = jax.vmap(lambda _: sim.init(mx))(jnp.arange(batch))
+    return jax.jit(lambda st: jax.lax.scan(
+        lambda s, t: (jax.vmap(lambda si: sim.step(mx, si, t))(s), None), st, targets)[0])(state)
+
+
 def bench_profile(floor: str, batch: int, steps: int, solver: str = "Newton", on_stage=None,
                   gate: TimingGate = _NO_GATE, **levers) -> dict:
     """Where a batched step's time goes: each prefix of the step's stages (`_profile_stages`) is
@@ -253,18 +267,13 @@ def bench_profile(floor: str, batch: int, steps: int, solver: str = "Newton", on
     stages measured before a long compile is cut off. With a shared `gate`, every prefix is
     compiled before the first is timed, so that timings run after all the processes' compiles."""
     import jax
-    import jax.numpy as jnp
 
-    from snake_mjx.scripted import sidewinding_targets
     from snake_mjx.sim import Simulator
 
     cfg = _model_config(floor, solver, **levers)
     sim = Simulator(cfg)
     mx = sim.model_for(sim.default_params)
-    targets = jnp.asarray(sidewinding_targets(100, cfg.sim.timestep))
-    state = jax.vmap(lambda _: sim.init(mx))(jnp.arange(batch))
-    state = jax.jit(lambda st: jax.lax.scan(
-        lambda s, t: (jax.vmap(lambda si: sim.step(mx, si, t))(s), None), st, targets)[0])(state)
+    state = in_contact_state(sim, mx, batch)
     stages = _profile_stages(sim, mx)
     rows, programs = [], []  # programs compiled so far; rows[i] times programs[i]
     result = {"engine": "mjx-profile", "floor": floor, "batch": batch, "steps": steps,
