@@ -139,6 +139,33 @@ def row_blocks(d: mjx.Data, arrow: ArrowLayout) -> RowBlocks:
     return RowBlocks(jac[:, arrow.robot_dof], block, jnp.take_along_axis(jac_b, block[:, None], 1)[:, 0])
 
 
+class ArrowJacobian(NamedTuple):
+    """efc_J as an operator on the arrow split: `J @ v` and `J.T @ f` from the robot columns and
+    each row's one block entry (`RowBlocks`), O(nefc * (nr + 1)) instead of O(nefc * nv) (1052 x
+    574 per member at cap 256, read from memory twice per Newton iteration).
+
+    It stands in for `efc_J` in the `Data` that MJX's solver functions see during the solve
+    (`Context.create`, `_linesearch` and `_update_constraint` only form `efc_J @ v` and
+    `efc_J.T @ f`), so those functions run unchanged; the products differ from the dense ones by
+    summation order alone."""
+
+    rows: RowBlocks
+    arrow: ArrowLayout
+    nv: int
+    transposed: bool = False
+
+    @property
+    def T(self) -> "ArrowJacobian":  # noqa: N802 (numpy's name)
+        return self._replace(transposed=not self.transposed)
+
+    def __matmul__(self, x: jax.Array) -> jax.Array:
+        r, b, rows = self.arrow.robot_dof, self.arrow.block_dof, self.rows
+        if self.transposed:  # (nv,) = J^T f
+            on_block = jax.ops.segment_sum(rows.value * x, rows.block, b.size)
+            return jnp.zeros(self.nv, x.dtype).at[r].set(rows.jac_robot.T @ x).at[b].set(on_block)
+        return rows.jac_robot @ x[r] + rows.value * x[b][rows.block]  # (nefc,) = J v
+
+
 def arrow_hessian_solve(m: mjx.Model, d: mjx.Data, active: jax.Array, grad: jax.Array,
                         arrow: ArrowLayout, rows: RowBlocks | None = None) -> jax.Array:
     """H^-1 grad for H = M + J^T diag(D * active) J, through the Schur complement (module doc).
@@ -174,6 +201,8 @@ def solve(m: mjx.Model, d: mjx.Data, arrow: ArrowLayout) -> mjx.Data:
     `arrow_hessian_solve` (MJX 3.17.0's loop, warm start and stopping rule, unchanged)."""
     Context = mjx_solver.Context
     rows = row_blocks(d, arrow)
+    d_full = d
+    d = d.replace(_impl=d._impl.replace(efc_J=ArrowJacobian(rows, arrow, m.nv)))
 
     def cond(ctx):
         improvement = mjx_solver._rescale(m, d, ctx.prev_cost - ctx.cost)
@@ -201,8 +230,8 @@ def solve(m: mjx.Model, d: mjx.Data, arrow: ArrowLayout) -> mjx.Data:
         ctx = body(ctx)
     else:
         ctx = jax.lax.while_loop(cond, body, ctx)
-    return d.tree_replace({"qfrc_constraint": ctx.qfrc_constraint, "qacc": ctx.qacc,
-                           "_impl.efc_force": ctx.efc_force})
+    return d_full.tree_replace({"qfrc_constraint": ctx.qfrc_constraint, "qacc": ctx.qacc,
+                                "_impl.efc_force": ctx.efc_force})
 
 
 def step(m: mjx.Model, d: mjx.Data, arrow: ArrowLayout) -> mjx.Data:

@@ -73,6 +73,19 @@ def test_arrow_direction_equals_dense_cholesky(pressed):
     assert np.linalg.norm(dense[blocks]) > 0.1 * np.linalg.norm(dense)  # blocks take part
 
 
+def test_arrow_jacobian_products_equal_dense(pressed):
+    """newton.ArrowJacobian's J @ v and J.T @ f (what MJX's solver functions form during the arrow
+    solve) equal the dense efc_J's products for random v and f."""
+    sim, m, d = pressed
+    d = jax.jit(smooth.smooth_dynamics)(m, d)
+    jac = d._impl.efc_J
+    op = newton.ArrowJacobian(newton.row_blocks(d, sim.arrow), sim.arrow, m.nv)
+    v, f = (jax.random.normal(key, (n,)) for key, n in zip(jax.random.split(jax.random.PRNGKey(2)), jac.shape[::-1]))
+    assert int(jnp.count_nonzero(jac[:, sim.arrow.block_dof])) > 100  # rows reach blocks
+    for ours, dense in ((op @ v, jac @ v), (op.T @ f, jac.T @ f)):
+        np.testing.assert_allclose(np.asarray(ours), np.asarray(dense), atol=1e-5 * float(jnp.abs(dense).max()))
+
+
 def test_arrow_step_equals_mjx_step(pressed):
     sim, m, d = pressed
     both = jax.jit(lambda m, d: (mjx.step(m, d), newton.step(m, d, sim.arrow)))
