@@ -206,39 +206,49 @@ def bench_rollout(floor: str, population: int, duration: float, solver: str = "N
 
 
 def _profile_stages(sim, mx):
-    """The physics step cut into its stages, in order: each is (name, fn(mx, state) -> (mx, state)).
-    Their composition is `Simulator.step` with a fixed joint target (mjx.forward's order)."""
+    """The physics step cut into its stages, in order: each is (name, fn(mx, state, rows) -> (mx,
+    state, rows)), `rows` the arrow step's constraint Jacobian rows (`arrow.RowBlocks`; None for
+    MJX's own step), carried so that the solver's stage uses the rows stage's output. Their
+    composition is `Simulator.step` with a fixed joint target (mjx.forward's order)."""
     from mujoco import mjx
 
-    from snake_mjx import newton, smooth
+    from snake_mjx import arrow, newton, smooth
     from snake_mjx.sim import SimState
 
     def on_data(*fns):
-        def stage(m, s):
+        def stage(m, s, rows):
             d = s.data
             for fn in fns:
                 d = fn(m, d)
-            return m, SimState(d, s.pool)
+            return m, SimState(d, s.pool), rows
         return stage
 
-    def pool(m, s):
+    def pool(m, s, rows):
         if sim.pool is None:
-            return m, s
+            return m, s, rows
         d, p = sim.pool.update(s.data, s.pool)
-        return sim.pool.place(m, p), SimState(d, p)
+        return sim.pool.place(m, p), SimState(d, p), rows
 
+    def arrow_rows(m, s, rows):
+        d, rows = arrow.constraint_rows(m, s.data, sim.arrow)
+        return m, SimState(mjx.transmission(m, d), s.pool), rows
+
+    def arrow_solve(m, s, rows):
+        return m, SimState(newton.solve(m, s.data, sim.arrow, rows), s.pool), rows
+
+    dense = sim.arrow is None
     return [
         ("block pool (update, place)", pool),
         ("kinematics, inertia, factor M", on_data(mjx.kinematics, mjx.com_pos, mjx.camlight,
                                                   mjx.tendon, mjx.crb, mjx.tendon_armature,
                                                   mjx.factor_m)),
         ("collision", on_data(mjx.collision)),
-        ("constraint rows (make_constraint)", on_data(mjx.make_constraint, mjx.transmission)),
+        ("constraint rows (make_constraint)" if dense else "constraint rows (arrow split)",
+         on_data(mjx.make_constraint, mjx.transmission) if dense else arrow_rows),
         ("velocity, actuation, smooth accel.", on_data(mjx.fwd_velocity, mjx.fwd_actuation,
-                                                       mjx.fwd_acceleration if sim.arrow is None
+                                                       mjx.fwd_acceleration if dense
                                                        else smooth.fwd_acceleration)),
-        ("constraint solver", on_data(mjx.solve if sim.arrow is None
-                                      else lambda m, d: newton.solve(m, d, sim.arrow))),
+        ("constraint solver", on_data(mjx.solve) if dense else arrow_solve),
         ("integrator (Euler)", on_data(mjx.euler)),
     ]
 
@@ -275,6 +285,11 @@ def bench_profile(floor: str, batch: int, steps: int, solver: str = "Newton", on
     mx = sim.model_for(sim.default_params)
     state = in_contact_state(sim, mx, batch)
     stages = _profile_stages(sim, mx)
+    rows0 = None  # the arrow step's rows before the rows stage has run (zeros of their shape)
+    if sim.arrow is not None:
+        from snake_mjx.arrow import constraint_rows
+        shapes = jax.eval_shape(jax.vmap(lambda s: constraint_rows(mx, s.data, sim.arrow)[1]), state)
+        rows0 = jax.tree_util.tree_map(lambda x: jax.numpy.zeros(x.shape, x.dtype), shapes)
     rows, programs = [], []  # programs compiled so far; rows[i] times programs[i]
     result = {"engine": "mjx-profile", "floor": floor, "batch": batch, "steps": steps,
               **_levers(cfg), "stages": rows}
@@ -289,17 +304,18 @@ def bench_profile(floor: str, batch: int, steps: int, solver: str = "Newton", on
     for k in range(1, len(stages) + 1):
         prefix = [fn for _, fn in stages[:k]]
 
-        def one(s, prefix=prefix):
+        def one(carry, prefix=prefix):
             # a 1e-9 rad nudge per repetition: without it the stages' inputs are loop-invariant
             # and XLA hoists them out of the timing loop (measured: collision "cost" 0.05 ms)
+            s, rows = carry
             s = s._replace(data=s.data.replace(qpos=s.data.qpos + 1e-9))
             m = mx
             for fn in prefix:
-                m, s = fn(m, s)
-            return s
+                m, s, rows = fn(m, s, rows)
+            return s, rows
 
         run = jax.jit(lambda st, one=one: jax.lax.scan(
-            lambda s, _: (jax.vmap(one)(s), None), st, None, length=steps)[0])
+            lambda c, _: (jax.vmap(one)(c), None), (st, rows0), None, length=steps)[0])
         t0 = time.perf_counter()
         programs.append((stages[k - 1][0], run.lower(state).compile(), time.perf_counter() - t0))
         if gate.dir is None:  # alone: time each prefix as soon as it is compiled

@@ -16,7 +16,7 @@ import jax.numpy as jnp
 import numpy as np
 from mujoco import mjx
 
-from snake_mjx import newton
+from snake_mjx import arrow, newton
 from snake_mjx.config import ModelConfig
 from snake_mjx.floor import FloorParams, Pool, PoolState, apply_floor_params, floor_params
 from snake_mjx.model import Layout, build_model
@@ -46,8 +46,8 @@ class Simulator:
             Pool(self.layout, cfg.floor, cfg.robot) if cfg.floor.kind == "soft" else None
         )
         self.default_params = floor_params(cfg.floor, cfg.robot)
-        self.arrow: Optional[newton.ArrowLayout] = (
-            newton.arrow_layout(self.mj_model, self.layout.block_dof)
+        self.arrow: Optional[arrow.ArrowLayout] = (
+            arrow.arrow_layout(self.mj_model, self.layout.block_dof)
             if cfg.sim.uses_arrow(self.layout.block_dof.size > 0) else None)
 
     # ---- pure functions -------------------------------------------------------------------
@@ -65,6 +65,8 @@ class Simulator:
             d = mjx.kinematics(mx, d)
             d, pool = self.pool.update(d, self.pool.init())
             d = mjx.forward(self.pool.place(mx, pool), d)
+        if self.arrow is not None:  # the arrow step never forms the dense efc_J: zero, not stale
+            d = d.tree_replace({"_impl.efc_J": jnp.zeros_like(d._impl.efc_J)})
         return SimState(d, pool)
 
     def servo_velocity(self, d: mjx.Data, joint_target: jax.Array) -> jax.Array:

@@ -1,5 +1,6 @@
 """The smooth (constraint-free) part of the soft floor's step: `mjx.forward` up to the
-constraint solve, as MJX 3.17.0 does it, except for one term.
+constraint solve, as MJX 3.17.0 does it, except for one term (and the constraint rows, which
+`snake_mjx.arrow` builds in the arrow split).
 
 Why: `mjx.fwd_acceleration` turns the bodies' applied forces (`xfrc_applied`) into generalised
 forces by building an (nv, 3) Jacobian pair per body, each behind its own tree scan, and summing
@@ -17,6 +18,8 @@ import numpy as np
 from mujoco import mjx
 from mujoco.mjx._src import scan as mjx_scan
 from mujoco.mjx._src import smooth as mjx_smooth
+
+from snake_mjx.arrow import ArrowLayout, RowBlocks, constraint_rows
 
 
 def xfrc_qfrc(m: mjx.Model, d: mjx.Data) -> jax.Array:
@@ -42,12 +45,22 @@ def fwd_acceleration(m: mjx.Model, d: mjx.Data) -> mjx.Data:
     return d.replace(qfrc_smooth=qfrc_smooth, qacc_smooth=mjx_smooth.solve_m(m, d, qfrc_smooth))
 
 
-def smooth_dynamics(m: mjx.Model, d: mjx.Data) -> mjx.Data:
-    """`mjx.forward` up to the constraint solve: positions, contacts and constraint rows,
-    velocities, actuation, and the unconstrained acceleration (with their sensors)."""
-    d = mjx.fwd_position(m, d)
+def fwd_position(m: mjx.Model, d: mjx.Data, arrow: ArrowLayout) -> tuple[mjx.Data, RowBlocks]:
+    """`mjx.fwd_position` (kinematics, inertia, collision, constraint rows, transmission) with the
+    constraint rows in the arrow split (`arrow.constraint_rows`)."""
+    for fn in (mjx.kinematics, mjx.com_pos, mjx.camlight, mjx.tendon, mjx.crb,
+               mjx.tendon_armature, mjx.factor_m, mjx.collision):
+        d = fn(m, d)
+    d, rows = constraint_rows(m, d, arrow)
+    return mjx.transmission(m, d), rows
+
+
+def smooth_dynamics(m: mjx.Model, d: mjx.Data, arrow: ArrowLayout) -> tuple[mjx.Data, RowBlocks]:
+    """`mjx.forward` up to the constraint solve: positions, contacts and constraint rows (in the
+    arrow split), velocities, actuation, and the unconstrained acceleration (with their sensors)."""
+    d, rows = fwd_position(m, d, arrow)
     d = mjx.sensor_pos(m, d)
     d = mjx.fwd_velocity(m, d)
     d = mjx.sensor_vel(m, d)
     d = mjx.fwd_actuation(m, d)
-    return fwd_acceleration(m, d)
+    return fwd_acceleration(m, d), rows

@@ -1,5 +1,6 @@
-"""The arrow Newton solve (snake_mjx/newton.py) against MJX's dense one, and the arrow step's
-smooth forces (snake_mjx/smooth.py) against MJX's, on a soft-floor state."""
+"""The arrow Newton solve (snake_mjx/newton.py) and its constraint rows (snake_mjx/arrow.py)
+against MJX's dense ones, and the arrow step's smooth forces (snake_mjx/smooth.py) against MJX's,
+on a soft-floor state."""
 
 import copy
 import warnings
@@ -12,7 +13,7 @@ from mujoco import mjx
 from mujoco.mjx._src import solver as mjx_solver
 from mujoco.mjx._src import support
 
-from snake_mjx import newton, smooth
+from snake_mjx import arrow, newton, smooth
 from snake_mjx.config import ModelConfig, SimConfig
 from snake_mjx.sim import Simulator
 
@@ -34,14 +35,20 @@ def pressed():
     return sim, jax.jit(sim.pool.place)(mx, pool), d
 
 
-def _directions(m, d, arrow):
-    d = smooth.smooth_dynamics(m, d)
+def _dense_rows(m, d):
+    """MJX's smooth dynamics with its own dense constraint rows (efc_J formed)."""
+    return mjx.fwd_acceleration(m, mjx.fwd_actuation(m, mjx.fwd_velocity(m, mjx.fwd_position(m, d))))
+
+
+def _directions(m, d, layout):
+    d = _dense_rows(m, d)
     ctx = mjx_solver.Context.create(m, d, grad=False)
     grad = ctx.Ma - d.qfrc_smooth - ctx.qfrc_constraint
     jac = d._impl.efc_J
     hessian = support.full_m(m, d) + (jac.T * d._impl.efc_D * ctx.active) @ jac
     dense = jax.scipy.linalg.cho_solve(jax.scipy.linalg.cho_factor(hessian), grad)
-    return (dense, newton.arrow_hessian_solve(m, d, ctx.active, grad, arrow), ctx.active.sum(),
+    rows = arrow.split_rows(jac, layout)
+    return (dense, newton.arrow_hessian_solve(m, d, ctx.active, grad, layout, rows), ctx.active.sum(),
             hessian, grad)
 
 
@@ -73,17 +80,29 @@ def test_arrow_direction_equals_dense_cholesky(pressed):
     assert np.linalg.norm(dense[blocks]) > 0.1 * np.linalg.norm(dense)  # blocks take part
 
 
-def test_arrow_jacobian_products_equal_dense(pressed):
-    """newton.ArrowJacobian's J @ v and J.T @ f (what MJX's solver functions form during the arrow
+def test_arrow_constraint_rows_equal_mjx(pressed):
+    """arrow.constraint_rows (contact Jacobians over the robot's dofs and the block's one) gives
+    MJX's make_constraint rows: the same efc_D, aref, pos, margin, and efc_J in the arrow split;
+    and ArrowJacobian's J @ v and J.T @ f (what MJX's solver functions form during the arrow
     solve) equal the dense efc_J's products for random v and f."""
     sim, m, d = pressed
-    d = jax.jit(smooth.smooth_dynamics)(m, d)
-    jac = d._impl.efc_J
-    op = newton.ArrowJacobian(newton.row_blocks(d, sim.arrow), sim.arrow, m.nv)
-    v, f = (jax.random.normal(key, (n,)) for key, n in zip(jax.random.split(jax.random.PRNGKey(2)), jac.shape[::-1]))
+    dense, (ours, rows) = jax.jit(lambda m, d: (mjx.fwd_position(m, d),
+                                                smooth.fwd_position(m, d, sim.arrow)))(m, d)
+    jac = dense._impl.efc_J
     assert int(jnp.count_nonzero(jac[:, sim.arrow.block_dof])) > 100  # rows reach blocks
-    for ours, dense in ((op @ v, jac @ v), (op.T @ f, jac.T @ f)):
-        np.testing.assert_allclose(np.asarray(ours), np.asarray(dense), atol=1e-5 * float(jnp.abs(dense).max()))
+    for name in ("efc_D", "efc_aref", "efc_pos", "efc_margin", "efc_frictionloss"):
+        want, got = (np.asarray(getattr(x._impl, name)) for x in (dense, ours))
+        np.testing.assert_allclose(got, want, rtol=1e-4, atol=1e-5 * max(1.0, np.abs(want).max()), err_msg=name)
+    split = arrow.split_rows(jac, sim.arrow)
+    scale = float(jnp.abs(jac).max())
+    np.testing.assert_allclose(rows.jac_robot, split.jac_robot, atol=1e-5 * scale)
+    np.testing.assert_allclose(rows.value, split.value, atol=1e-5 * scale)
+    touches = np.asarray(split.value) != 0
+    np.testing.assert_array_equal(np.asarray(rows.block)[touches], np.asarray(split.block)[touches])
+    op = arrow.ArrowJacobian(rows, sim.arrow, m.nv)
+    v, f = (jax.random.normal(key, (n,)) for key, n in zip(jax.random.split(jax.random.PRNGKey(2)), jac.shape[::-1]))
+    for got, want in ((op @ v, jac @ v), (op.T @ f, jac.T @ f)):
+        np.testing.assert_allclose(np.asarray(got), np.asarray(want), atol=1e-5 * float(jnp.abs(want).max()))
 
 
 def test_arrow_step_equals_mjx_step(pressed):
@@ -101,21 +120,21 @@ def test_arrow_layout_rejects_coupled_dofs(pressed):
     sim, _, _ = pressed
     # a robot joint's dof is coupled to the chain through M: not a block dof
     with pytest.raises(ValueError, match="world child"):
-        newton.arrow_layout(sim.mj_model, np.append(sim.layout.block_dof.ravel(),
+        arrow.arrow_layout(sim.mj_model, np.append(sim.layout.block_dof.ravel(),
                                                     sim.layout.joint_dof[0]))
     with pytest.raises(ValueError, match="lie in"):
-        newton.arrow_layout(sim.mj_model, [sim.mj_model.nv])
+        arrow.arrow_layout(sim.mj_model, [sim.mj_model.nv])
     blocks = sim.layout.block_dof.ravel()
     block_geoms = np.flatnonzero(np.isin(sim.mj_model.geom_bodyid, sim.layout.block_body.ravel()))
     colliding = copy.deepcopy(sim.mj_model)  # a block that collides automatically with others
     colliding.geom_contype[block_geoms[0]] = 1
     with pytest.raises(ValueError, match="explicit"):
-        newton.arrow_layout(colliding, blocks)
+        arrow.arrow_layout(colliding, blocks)
     paired = copy.deepcopy(sim.mj_model)  # a contact pair of two blocks
     paired.pair_geom1[0], paired.pair_geom2[0] = block_geoms[0], block_geoms[1]
     with pytest.raises(ValueError, match="two block geoms"):
-        newton.arrow_layout(paired, blocks)
-    newton.arrow_layout(sim.mj_model, blocks)  # the model itself passes
+        arrow.arrow_layout(paired, blocks)
+    arrow.arrow_layout(sim.mj_model, blocks)  # the model itself passes
 
 
 def test_arrow_runs_only_where_it_applies():

@@ -1,0 +1,250 @@
+"""The soft floor's dofs split along the arrow (robot dofs dense, block dofs diagonal), and the
+constraint Jacobian in that split, built without ever forming the dense efc_J.
+
+Why: every block slot's slide dof hangs from the world and every constraint row (a link-block or
+link-ground contact, a servo or joint-limit row) touches at most one block dof, so efc_J (nefc x
+nv: 1052 x 574 per member at cap 256) is in fact its robot columns (34) plus one entry per row.
+MJX's `make_constraint` builds the dense matrix from an (nv, 3) Jacobian pair per contact body
+(4.6 ms of a CPU step at batch 4, cap 256), and the Newton solve then reads it twice per
+iteration. `constraint_rows` builds the same rows in the compact form (`RowBlocks`: the contact
+Jacobians over the robot's dofs and the block's one, as MJX 3.17.0's `_efc_contact_pyramidal`
+takes them over all nv), `ArrowJacobian` multiplies by them, and `snake_mjx.newton` solves the
+arrow-shaped Hessian with them. The rows are MJX's to float round-off (tests/test_newton.py).
+
+This reaches into MJX's private constraint module (`mujoco.mjx._src.constraint`: `_Efc`, `_kbi`
+and the row builders of every row type but pyramidal contacts), which is why mujoco and
+mujoco-mjx are pinned (3.17.0).
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple, Optional
+
+import jax
+import jax.numpy as jnp
+import mujoco
+import numpy as np
+from mujoco import mjx
+from mujoco.mjx._src import constraint as mjx_constraint
+from mujoco.mjx._src import support
+from mujoco.mjx._src.types import DisableBit
+
+
+class ArrowLayout(NamedTuple):
+    """Static index arrays (numpy) that split the dofs into robot (dense) and block (diagonal)."""
+
+    robot_dof: np.ndarray  # (nr,) dofs of the dense part
+    block_dof: np.ndarray  # (nb,) dofs whose rows and columns of M are diagonal
+    rr_row: np.ndarray  # lower-triangle entries of M inside the robot part: row, col in [0, nr)
+    rr_col: np.ndarray
+    rr_adr: np.ndarray  # their addresses in MJX's sparse M (or flat index in the dense M)
+    block_diag_adr: np.ndarray  # (nb,) address of each block dof's diagonal entry of M
+    body_robot_mask: np.ndarray  # (nbody, nr) bool: robot dof j moves body b
+    body_block: np.ndarray  # (nbody,) index into block_dof of the body's dof, -1 if not a block
+
+
+def arrow_layout(mj_model: mujoco.MjModel, block_dof: np.ndarray) -> ArrowLayout:
+    """Check that `block_dof` give an arrow-shaped Hessian and return the index arrays.
+
+    Raises ValueError where the structure does not hold: a block dof that couples to another dof
+    through M (its body is not a world child with this one dof), or a constraint row that could
+    touch two block dofs (a contact pair of two block geoms, a block geom in automatic collision,
+    a tendon through a block joint, any equality constraint), or elliptic cones (MJX's elliptic
+    Hessian adds per-contact cone blocks that this solve does not form).
+    """
+    block_dof = np.unique(np.asarray(block_dof, np.int64).ravel())
+    nv = mj_model.nv
+    if block_dof.size and (block_dof.min() < 0 or block_dof.max() >= nv):
+        raise ValueError(f"block dofs must lie in [0, {nv}), got {block_dof.min()}..{block_dof.max()}")
+    if mj_model.opt.cone != mujoco.mjtCone.mjCONE_PYRAMIDAL:
+        raise ValueError("the arrow Newton solver supports pyramidal cones only")
+    if mj_model.neq:
+        raise ValueError("the arrow Newton solver does not handle equality constraints")
+    is_block = np.zeros(nv, bool)
+    is_block[block_dof] = True
+    robot_dof = np.flatnonzero(~is_block)
+    pos = np.full(nv, -1)
+    pos[robot_dof] = np.arange(robot_dof.size)
+    body = mj_model.dof_bodyid[block_dof]  # a block body: child of the world, moved by this one dof
+    bad = (mj_model.body_parentid[body] != 0) | (mj_model.body_dofnum[body] != 1)
+    if np.any(bad):
+        dof = block_dof[np.argmax(bad)]
+        raise ValueError(f"dof {dof} (body {mj_model.dof_bodyid[dof]}) is not the single dof of a "
+                         "world child")
+    block_body = np.zeros(mj_model.nbody, bool)
+    block_body[body] = True
+    on_block = block_body[mj_model.geom_bodyid]  # (ngeom,)
+    if np.any(on_block[mj_model.pair_geom1] & on_block[mj_model.pair_geom2]):
+        raise ValueError("a contact pair joins two block geoms: its rows touch two block dofs")
+    if np.any(on_block & ((mj_model.geom_contype | mj_model.geom_conaffinity) != 0)):
+        raise ValueError("block geoms must collide through explicit <pair>s only (contype = "
+                         "conaffinity = 0), so that no automatic contact joins two blocks")
+    block_joint = np.zeros(mj_model.njnt, bool)
+    block_joint[mj_model.dof_jntid[block_dof]] = True
+    joint_wraps = mj_model.wrap_type == mujoco.mjtWrap.mjWRAP_JOINT
+    if np.any(block_joint[mj_model.wrap_objid[joint_wraps]]):
+        raise ValueError("a tendon runs through a block joint")
+    # Lower-triangle (i, j) entries of M in MuJoCo's sparse pattern, row by row (as MJX's
+    # support.full_m reads them), addressed as MJX stores M: in that order when it is sparse
+    # (nv >= 60), row-major otherwise.
+    rows = np.repeat(np.arange(nv), mj_model.M_rownnz)
+    cols = np.asarray(mj_model.M_colind, np.int64)
+    adrs = np.arange(rows.size) if support.is_sparse(mj_model) else rows * nv + cols
+    off_diag = rows != cols
+    if np.any(off_diag & (is_block[rows] | is_block[cols])):
+        raise ValueError("a block dof couples to another dof through the mass matrix")
+    robot = ~is_block[rows]
+    diag_adr = np.zeros(nv, np.int64)
+    diag_adr[rows[~off_diag]] = adrs[~off_diag]
+    # which robot dofs move each body: those of the body and of its ancestors (support.jac's mask)
+    moves = np.zeros((mj_model.nbody, nv), bool)
+    for b in range(1, mj_model.nbody):
+        moves[b] = moves[mj_model.body_parentid[b]]
+        moves[b, mj_model.dof_bodyid == b] = True
+    body_block = np.full(mj_model.nbody, -1, np.int64)
+    body_block[body] = np.arange(block_dof.size)
+    return ArrowLayout(
+        robot_dof=robot_dof,
+        block_dof=block_dof,
+        rr_row=pos[rows[robot]],
+        rr_col=pos[cols[robot]],
+        rr_adr=adrs[robot],
+        block_diag_adr=diag_adr[block_dof],
+        body_robot_mask=moves[:, robot_dof],
+        body_block=body_block,
+    )
+
+
+class RowBlocks(NamedTuple):
+    """Constraint Jacobian rows in the arrow split: their robot columns, and for each row the one
+    block dof it touches and its entry there (block 0 with entry 0 for a row that touches none;
+    `arrow_layout` rules out two)."""
+
+    jac_robot: jax.Array  # (nefc, nr)
+    block: jax.Array  # (nefc,) int: index into arrow.block_dof
+    value: jax.Array  # (nefc,)
+
+    def times(self, v: jax.Array, arrow: ArrowLayout) -> jax.Array:
+        """(nefc,) = J v for an (nv,) vector v."""
+        return self.jac_robot @ v[arrow.robot_dof] + self.value * v[arrow.block_dof][self.block]
+
+
+def split_rows(jac: jax.Array, arrow: ArrowLayout) -> RowBlocks:
+    """Dense (n, nv) Jacobian rows in the arrow split."""
+    jac_b = jac[:, arrow.block_dof]
+    block = jnp.argmax(jac_b != 0, axis=1)
+    return RowBlocks(jac[:, arrow.robot_dof], block, jnp.take_along_axis(jac_b, block[:, None], 1)[:, 0])
+
+
+class ArrowJacobian(NamedTuple):
+    """efc_J as an operator on the arrow split: `J @ v` and `J.T @ f` from `RowBlocks`, O(nefc *
+    (nr + 1)) instead of O(nefc * nv).
+
+    It stands in for `efc_J` in the `Data` that MJX's solver functions see during the solve
+    (`Context.create`, `_linesearch` and `_update_constraint` only form `efc_J @ v` and
+    `efc_J.T @ f`), so those functions run unchanged; the products differ from the dense ones by
+    summation order alone."""
+
+    rows: RowBlocks
+    arrow: ArrowLayout
+    nv: int
+    transposed: bool = False
+
+    @property
+    def T(self) -> "ArrowJacobian":  # noqa: N802 (numpy's name)
+        return self._replace(transposed=not self.transposed)
+
+    def __matmul__(self, x: jax.Array) -> jax.Array:
+        r, b, rows = self.arrow.robot_dof, self.arrow.block_dof, self.rows
+        if self.transposed:  # (nv,) = J^T f
+            on_block = jax.ops.segment_sum(rows.value * x, rows.block, b.size)
+            return jnp.zeros(self.nv, x.dtype).at[r].set(rows.jac_robot.T @ x).at[b].set(on_block)
+        return rows.times(x, self.arrow)  # (nefc,) = J v
+
+
+def _tiled(n: int, *args):
+    """MJX's `_row` for compact rows: every argument repeated to n rows."""
+    return [a if a.shape and a.shape[0] == n else jnp.tile(a, (n,) + (1,) * a.ndim) for a in args]
+
+
+def _contact_pyramidal(m: mjx.Model, d: mjx.Data, arrow: ArrowLayout,
+                       condim: int) -> Optional[mjx_constraint._Efc]:
+    """MJX's `_efc_contact_pyramidal` with each contact body's point Jacobian taken over the
+    robot's dofs (masked by `body_robot_mask`) and the block's one dof, not over all nv."""
+    con_id = np.nonzero(d._impl.contact.dim == condim)[0]
+    if con_id.size == 0:
+        return None
+    cdof_r, cdof_b = d.cdof[arrow.robot_dof], d.cdof[arrow.block_dof]  # (nr, 6), (nb, 6)
+    body_block, robot_mask = jnp.asarray(arrow.body_block), jnp.asarray(arrow.body_robot_mask)
+    n_rows = 2 * (condim - 1)
+
+    @jax.vmap
+    def rows(c):
+        pos = c.dist - c.includemargin
+        active = pos < 0
+        body1, body2 = jnp.asarray(m.geom_bodyid)[c.geom]
+
+        def point_jac(body):  # (nr + 1, 3) each: robot columns, then the body's block column
+            offset = c.pos - d.subtree_com[jnp.asarray(m.body_rootid)[body]]
+            moved = robot_mask[body][:, None]
+            blk = body_block[body]
+            cdof = cdof_b[jnp.maximum(blk, 0)] * (blk >= 0)
+            jacp = jnp.concatenate([(cdof_r[:, 3:] + jnp.cross(cdof_r[:, :3], offset)) * moved,
+                                    (cdof[3:] + jnp.cross(cdof[:3], offset))[None]])
+            jacr = jnp.concatenate([cdof_r[:, :3] * moved, cdof[None, :3]])
+            return jacp, jacr
+
+        jac1p, jac1r = point_jac(body1)
+        jac2p, jac2r = point_jac(body2)
+        diff = c.frame @ (jac2p - jac1p).T
+        if condim > 3:
+            diff = jnp.concatenate((diff, (c.frame @ (jac2r - jac1r).T)), axis=0)
+        fri = jnp.repeat(c.friction[: condim - 1], 2, axis=0).at[1::2].mul(-1)
+        j = (diff[0] + jnp.repeat(diff[1:condim], 2, axis=0) * fri[:, None]) * active
+        block = jnp.maximum(jnp.maximum(body_block[body1], body_block[body2]), 0)
+        invweight = m.body_invweight0[body1, 0] + m.body_invweight0[body2, 0]
+        invweight = invweight + fri[0] * fri[0] * invweight
+        invweight = invweight * 2 * fri[0] * fri[0] / m.opt.impratio
+        jac = RowBlocks(j[:, :-1], jnp.full(n_rows, block), j[:, -1])
+        return mjx_constraint._Efc(jac, *_tiled(n_rows, pos * active, pos, invweight, c.solref,
+                                                 c.solimp, c.includemargin, jnp.zeros_like(pos)))
+
+    contact = jax.tree_util.tree_map(lambda x: x[con_id], d._impl.contact)
+    return jax.tree_util.tree_map(jnp.concatenate, rows(contact))
+
+
+def constraint_rows(m: mjx.Model, d: mjx.Data, arrow: ArrowLayout) -> tuple[mjx.Data, RowBlocks]:
+    """MJX's `make_constraint` (same rows, same order) with the Jacobian in the arrow split: the
+    returned `Data` has efc_D, efc_aref, efc_pos, efc_margin and efc_frictionloss as MJX sets
+    them, and efc_J as it came in (the solve uses the returned rows instead). Rows other than
+    pyramidal contacts (servo frictionloss, joint limits; a few dozen) come from MJX's own
+    builders and are split afterwards."""
+    if m.opt.disableflags & DisableBit.CONSTRAINT:
+        raise ValueError("constraint_rows needs constraints enabled")
+
+    def split(efc):
+        return None if efc is None else efc.replace(J=split_rows(efc.J, arrow))
+
+    c = mjx_constraint
+    efcs = tuple(split(fn(m, d)) for fn in (
+        c._efc_equality_connect, c._efc_equality_weld, c._efc_equality_joint,
+        c._efc_equality_tendon, c._efc_friction, c._efc_limit_ball, c._efc_limit_slide_hinge,
+        c._efc_limit_tendon, c._efc_contact_frictionless))
+    efcs += tuple(_contact_pyramidal(m, d, arrow, dim) for dim in (3, 4, 6))
+    efcs = tuple(efc for efc in efcs if efc is not None)
+    if not efcs:
+        raise ValueError("the model has no constraint rows (use mjx.step)")
+    efc = jax.tree_util.tree_map(lambda *x: jnp.concatenate(x), *efcs)
+    jv = efc.J.times(d.qvel, arrow)
+
+    @jax.vmap
+    def fn(efc, jv):
+        k, b, imp = c._kbi(m, efc.solref, efc.solimp, efc.pos_imp)
+        r = jnp.maximum(efc.invweight * (1 - imp) / imp, mujoco.mjMINVAL)
+        aref = -b * jv - k * imp * efc.pos_aref
+        return aref, r, efc.pos_aref + efc.margin, efc.margin, efc.frictionloss
+
+    aref, r, pos, margin, frictionloss = fn(efc, jv)
+    d = d.tree_replace({"_impl.efc_D": 1 / r, "_impl.efc_aref": aref, "_impl.efc_pos": pos,
+                        "_impl.efc_margin": margin, "_impl.efc_frictionloss": frictionloss})
+    return d, efc.J
