@@ -34,7 +34,7 @@ from mujoco.mjx._src import solver as mjx_solver
 from mujoco.mjx._src import support
 from mujoco.mjx._src.types import DisableBit
 
-from snake_mjx.arrow import ArrowJacobian, ArrowLayout, RowBlocks, split_rows
+from snake_mjx.arrow import ArrowJacobian, ArrowLayout, RowBlocks
 from snake_mjx.smooth import smooth_dynamics
 
 
@@ -76,12 +76,11 @@ def _update_gradient(m, d, ctx, arrow: ArrowLayout, rows: RowBlocks):
     return ctx.replace(grad=grad, Mgrad=arrow_hessian_solve(m, d, ctx.active, grad, arrow, rows))
 
 
-def solve(m: mjx.Model, d: mjx.Data, arrow: ArrowLayout, rows: RowBlocks | None = None) -> mjx.Data:
+def solve(m: mjx.Model, d: mjx.Data, arrow: ArrowLayout, rows: RowBlocks) -> mjx.Data:
     """`mjx._src.solver.solve` for Newton with pyramidal cones, the search direction from
     `arrow_hessian_solve` (MJX 3.17.0's loop, warm start and stopping rule, unchanged), the
-    constraint Jacobian `rows` (`arrow.constraint_rows`; without them, split from d's efc_J)."""
+    constraint Jacobian the `rows` of `arrow.constraint_rows` (d's own efc_J is not read)."""
     Context = mjx_solver.Context
-    rows = split_rows(d._impl.efc_J, arrow) if rows is None else rows
     d_full = d
     d = d.replace(_impl=d._impl.replace(efc_J=ArrowJacobian(rows, arrow, m.nv)))
 
