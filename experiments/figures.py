@@ -114,7 +114,7 @@ def validation_table(rows: list[dict]) -> dict:
     return stats
 
 
-def fig14(stats: dict, names: list[str], path: Path, title: str) -> Path:
+def fig14(stats: dict, names: list[str], path: Path, title: str, floors=("soft", "hard")) -> Path:
     """Bars: mean and standard deviation over the runs, as the paper's Figure 14; dots: each run
     (a bimodal condition, some runs standing still, shows as two clusters). f on a log axis: a
     run that barely moves has f = A/V in the millions."""
@@ -122,20 +122,24 @@ def fig14(stats: dict, names: list[str], path: Path, title: str) -> Path:
     fig, axes = plt.subplots(1, 3, figsize=(11, 3.6), dpi=120)
     x = np.arange(len(names))
     empty = {"f": (np.nan, np.nan), "V": (np.nan, np.nan), "P": (np.nan, np.nan), "runs": {}}
+    width = 0.76 / len(floors)
     for ax, k, label in zip(axes, ("f", "V", "P"), ("f (log)", "V (m/s)", "P (W)")):
-        for j, floor in enumerate(("soft", "hard")):
+        for j, floor in enumerate(floors):
             st = [stats.get((n, floor), empty) for n in names]
             m = np.array([s[k][0] for s in st])
             sd = np.array([s[k][1] for s in st])
             lower = np.minimum(sd, 0.9 * m) if k == "f" else sd  # a log axis has no zero
-            off = (j - 0.5) * 0.38
-            ax.bar(x + off, m, 0.38, yerr=[lower, sd], capsize=3, alpha=0.8, label=f"on the {floor} floor")
+            off = (j - (len(floors) - 1) / 2) * width
+            ax.bar(x + off, m, width, yerr=[lower, sd], capsize=3, alpha=0.8, label=f"on the {floor} floor")
             for i, s in enumerate(st):
                 v = s["runs"].get(k, [])
                 ax.plot(np.full(len(v), x[i] + off), v, "o", ms=2.5, mfc="none", mec="k", mew=0.5)
         if k == "f":
             ax.set_yscale("log")
-        ax.set_xticks(x, names, fontsize=8)
+        if len(names) > 5:  # the whole matrix in one panel: slanted names
+            ax.set_xticks(x, names, fontsize=7, rotation=35, ha="right")
+        else:
+            ax.set_xticks(x, names, fontsize=8)
         ax.set_ylabel(label)
         ax.grid(True, axis="y", alpha=0.3)
     axes[0].legend(fontsize=7)
@@ -237,6 +241,27 @@ def evaluations_md(results: Path) -> str:
                                       f"diverge; moved: |d| > {MOVED_M} m in T.")
 
 
+# The Figure 14 matrix on the soft floor at T = 30 s, run condition by condition with the
+# evaluate CLI (docs/results.md): condition -> evaluate_*.json stem.
+EVAL_MATRIX_SOFT_T30 = {name: f"evaluate_{stem}_soft_T30_cpu" for name, stem in (
+    ("alpha", "alpha"), ("beta", "beta"), ("alpha'", "alpha_nofb"), ("beta'", "beta_nofb"),
+    ("paper alpha", "paper_alpha"), ("paper beta", "paper_beta"), ("paper alpha'", "paper_alpha_nofb"),
+    ("paper beta'", "paper_beta_nofb"), ("before search", "before_search"))}
+
+
+def evaluation_stats(results: Path, stems: dict[str, str]) -> dict:
+    """`validation_table`'s stats from evaluate CLI results: (condition, floor) -> stats, for each
+    condition whose file exists."""
+    rows = []
+    for name, stem in stems.items():
+        path = results / f"{stem}.json"
+        if path.exists():
+            d = json.loads(path.read_text())
+            rows += [{"params": name, "floor": d["floor"], **{k: r[k] for k in ("f", "V", "P", "displacement")},
+                      "diverged": str(r["diverged"])} for r in d["runs"]]
+    return validation_table(rows)
+
+
 def validation_md(stats: dict, names: list[str], floors=("soft", "hard")) -> str:
     head = ("| parameters | " + " | ".join(f"f on {fl} | median f | moved | V on {fl} (m/s) | P on {fl} (W)"
                                           for fl in floors) + " |\n| --- |" + " ---: |" * (5 * len(floors)) + "\n")
@@ -263,17 +288,22 @@ CLAIMS = [(2, floor, mine, other) for floor, mine, other in (
     (3, floor, name, name + "'") for name in ("alpha", "beta", "paper alpha", "paper beta") for floor in ("soft", "hard")]
 
 
-def claims_md(stats: dict) -> str:
-    """Each comparison of claims 2 and 3 with both tests: Welch's t on f (what a bar chart with
+# Claim 1 (the search improves on its start) on each floor, for the T = 30 s soft matrix.
+CLAIM1 = [(1, "soft", "alpha", "before search"), (1, "hard", "beta", "before search")]
+
+
+def claims_md(stats: dict, claims=CLAIMS) -> str:
+    """Each comparison of the claims with both tests: Welch's t on f (what a bar chart with
     error bars suggests) and Mann-Whitney U (ranks: not swayed by one run standing still with
-    f = A/V in the millions). Two-sided p, n runs against n."""
+    f = A/V in the millions). Two-sided p, n runs against n; comparisons without both
+    conditions in `stats` are left out."""
     from scipy import stats as st
 
     head = ("| claim | floor | should be smaller | f (mean ± sd; median) | compared with | f (mean ± sd; median) "
             "| smaller mean | smaller median | Welch p | Mann-Whitney p |\n"
             "| ---: | --- | --- | ---: | --- | ---: | :---: | :---: | ---: | ---: |\n")
     lines = []
-    for claim, floor, mine, other in CLAIMS:
+    for claim, floor, mine, other in claims:
         a, b = stats.get((mine, floor)), stats.get((other, floor))
         if not a or not b:
             continue
@@ -461,6 +491,13 @@ def main(argv=None) -> int:
                              f"Figure 14 with the paper's Table 1 parameters in our simulator ({how})"))
         blocks["validation"] = validation_md(stats, ours + paper + ["before search"])
         blocks["claims"] = claims_md(stats)
+    soft_t30 = evaluation_stats(a.results, EVAL_MATRIX_SOFT_T30)
+    if soft_t30:
+        names = [n for n in EVAL_MATRIX_SOFT_T30 if (n, "soft") in soft_t30]
+        written.append(fig14(soft_t30, names, a.figures / "fig14_soft_T30.png",
+                             "Figure 14 on the soft floor at T = 30 s (evaluate CLI, 5 runs each)", ("soft",)))
+        blocks["validation_soft_T30"] = validation_md(soft_t30, names, ("soft",))
+        blocks["claims_soft_T30"] = claims_md(soft_t30, CLAIM1 + CLAIMS)
     # the matrix again on one floor of another search (validate.py --floors hard --hard ...)
     for folder, what in EXTRA_VALIDATIONS:
         val = a.results / folder / "validation.csv"

@@ -77,6 +77,12 @@ def make_fixture(results: Path, rng) -> dict:
             {"f": 1000.0 + 2 * r, "V": 0.1, "P": 500.0, "displacement": 3.0, "W": 1.5e4, "diverged": False}
             for r in range(2)] + [{"f": float("inf"), "V": 0.0, "P": 0.0, "displacement": 0.0, "W": 0.0,
                                    "diverged": True}]}))
+    # the soft floor's matrix at T = 30 s, condition by condition with the evaluate CLI
+    for stem, f0 in (("alpha", 2000.0), ("beta", 9000.0), ("before_search", 5000.0)):
+        (results / f"evaluate_{stem}_soft_T30_cpu.json").write_text(json.dumps(
+            {"floor": "soft", "feedback": True, "duration": 30.0, "seed": 0, "runs": [
+                {"f": f0 + 10 * r, "V": 0.05, "P": 500.0, "displacement": 1.5, "W": 1.5e4, "diverged": False}
+                for r in range(3)]}))
     lp = np.cumsum(rng.normal(0, 0.01, (40, 15, 3)), 0)
     np.savez(results / "top_view_traces.npz", dt=np.float32(0.05),
              **{"soft/before search": lp, "soft/alpha": lp, "hard/before search": lp, "hard/beta": lp})
@@ -94,7 +100,7 @@ def test_figures_regenerate_from_results_alone(tmp_path):
     assert load_figures().main(["--results", str(results), "--figures", str(figures), "--doc", str(doc)]) == 0
     for name in ("fig11_convergence.png", "fig14_validation_ours.png", "fig14_validation_paper.png",
                  "fig12_13_top_views.png", "sweep_compare.png", "sweep_search/sweep_params.png",
-                 "fig12_13_validation_hard_rolling_T30.png"):
+                 "fig12_13_validation_hard_rolling_T30.png", "fig14_soft_T30.png"):
         assert (figures / name).stat().st_size > 5000, name
     text = doc.read_text()
     soft_best = min((bests[("soft", s)] for s in (0, 1)), key=lambda r: r["f"])
@@ -103,6 +109,12 @@ def test_figures_regenerate_from_results_alone(tmp_path):
     assert "| 3 | hard | paper beta | " in text  # the claims table, one row per comparison
     block = text.split("<!-- BEGIN generated:validation_hard_rolling_T30 -->")[1].split("<!-- END")[0]
     assert "f on soft" not in block and "| beta | 1000.0 ± 0.0 | 1000.0 | 1/1 |" in block  # hard only
+    block = text.split("<!-- BEGIN generated:validation_soft_T30 -->")[1].split("<!-- END")[0]
+    assert "f on hard" not in block and "| before search | 5010.0 ± 8.2 | 5010.0 | 3/3 |" in block
+    assert "| alpha' |" not in block  # a condition without its file is left out
+    block = text.split("<!-- BEGIN generated:claims_soft_T30 -->")[1].split("<!-- END")[0]
+    assert "| 1 | soft | alpha | 2010 ± 8.16; 2010 | before search | 5010 ± 8.16; 5010 | yes | yes |" in block
+    assert "| 2 | soft | alpha |" in block and "| 3 |" not in block  # claim 3 needs alpha'
     # the C re-runs: the diverged run is counted and left out of the mean
     assert "| fixture gait | `check_in_c_fixture` | 30 | condim 6, rolling 0.001 m | 900, 901, diverged | 900.5 ± 0.5; 900.5 | 2/3 | 1 |" in text
     assert ("| `evaluate_fixture` | soft | off | 30 | 1000, 1002, diverged | 1001 ± 1; 1001 | "
