@@ -285,11 +285,11 @@ def bench_profile(floor: str, batch: int, steps: int, solver: str = "Newton", on
     mx = sim.model_for(sim.default_params)
     state = in_contact_state(sim, mx, batch)
     stages = _profile_stages(sim, mx)
-    rows0 = None  # the arrow step's rows before the rows stage has run (zeros of their shape)
+    jac_rows0 = None  # the arrow step's Jacobian rows before their stage has run (zeros of their shape)
     if sim.arrow is not None:
         from snake_mjx.arrow import constraint_rows
         shapes = jax.eval_shape(jax.vmap(lambda s: constraint_rows(mx, s.data, sim.arrow)[1]), state)
-        rows0 = jax.tree_util.tree_map(lambda x: jax.numpy.zeros(x.shape, x.dtype), shapes)
+        jac_rows0 = jax.tree_util.tree_map(lambda x: jax.numpy.zeros(x.shape, x.dtype), shapes)
     rows, programs = [], []  # programs compiled so far; rows[i] times programs[i]
     result = {"engine": "mjx-profile", "floor": floor, "batch": batch, "steps": steps,
               **_levers(cfg), "stages": rows}
@@ -307,15 +307,15 @@ def bench_profile(floor: str, batch: int, steps: int, solver: str = "Newton", on
         def one(carry, prefix=prefix):
             # a 1e-9 rad nudge per repetition: without it the stages' inputs are loop-invariant
             # and XLA hoists them out of the timing loop (measured: collision "cost" 0.05 ms)
-            s, rows = carry
+            s, jac_rows = carry
             s = s._replace(data=s.data.replace(qpos=s.data.qpos + 1e-9))
             m = mx
             for fn in prefix:
-                m, s, rows = fn(m, s, rows)
-            return s, rows
+                m, s, jac_rows = fn(m, s, jac_rows)
+            return s, jac_rows
 
         run = jax.jit(lambda st, one=one: jax.lax.scan(
-            lambda c, _: (jax.vmap(one)(c), None), (st, rows0), None, length=steps)[0])
+            lambda c, _: (jax.vmap(one)(c), None), (st, jac_rows0), None, length=steps)[0])
         t0 = time.perf_counter()
         programs.append((stages[k - 1][0], run.lower(state).compile(), time.perf_counter() - t0))
         if gate.dir is None:  # alone: time each prefix as soon as it is compiled

@@ -67,14 +67,14 @@ def test_applied_body_forces_as_mjx_accumulates_them(pressed):
 
 def test_arrow_direction_equals_dense_cholesky(pressed):
     sim, m, d = pressed
-    dense, arrow, n_active, hessian, grad = jax.jit(lambda m, d: _directions(m, d, sim.arrow))(m, d)
+    dense, ours, n_active, hessian, grad = jax.jit(lambda m, d: _directions(m, d, sim.arrow))(m, d)
     assert n_active > 100  # the robot presses many blocks: the block part of H is not trivial
-    dense, arrow = np.asarray(dense), np.asarray(arrow)
-    assert np.all(np.isfinite(arrow))
-    assert np.linalg.norm(arrow - dense) <= 1e-3 * np.linalg.norm(dense)
+    dense, ours = np.asarray(dense), np.asarray(ours)
+    assert np.all(np.isfinite(ours))
+    assert np.linalg.norm(ours - dense) <= 1e-3 * np.linalg.norm(dense)
     # against the float64 solve of the same (float32) system, the arrow solve is no less exact
     exact = np.linalg.solve(np.asarray(hessian, np.float64), np.asarray(grad, np.float64))
-    err_arrow, err_dense = (np.linalg.norm(x - exact) for x in (arrow, dense))
+    err_arrow, err_dense = (np.linalg.norm(x - exact) for x in (ours, dense))
     assert err_arrow <= max(2 * err_dense, 1e-6 * np.linalg.norm(exact)), (err_arrow, err_dense)
     blocks = sim.arrow.block_dof
     assert np.linalg.norm(dense[blocks]) > 0.1 * np.linalg.norm(dense)  # blocks take part
@@ -108,11 +108,12 @@ def test_arrow_constraint_rows_equal_mjx(pressed):
 def test_arrow_step_equals_mjx_step(pressed):
     sim, m, d = pressed
     both = jax.jit(lambda m, d: (mjx.step(m, d), newton.step(m, d, sim.arrow)))
-    reference, arrow = both(m, d)
+    reference, ours = both(m, d)
     scale = np.linalg.norm(np.asarray(reference.qacc))
-    assert np.linalg.norm(np.asarray(arrow.qacc - reference.qacc)) <= 1e-4 * scale
-    np.testing.assert_allclose(arrow.qpos, reference.qpos, atol=1e-6)
-    np.testing.assert_allclose(arrow.qfrc_constraint, reference.qfrc_constraint,
+    assert np.linalg.norm(np.asarray(ours.qacc - reference.qacc)) <= 1e-4 * scale
+    np.testing.assert_allclose(ours.qpos, reference.qpos, atol=1e-6)
+    assert not np.any(np.asarray(ours._impl.efc_J))  # never formed: Simulator.init's zeros, not stale
+    np.testing.assert_allclose(ours.qfrc_constraint, reference.qfrc_constraint,
                                atol=1e-4 * float(jnp.abs(reference.qfrc_constraint).max()))
 
 
