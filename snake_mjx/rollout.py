@@ -122,7 +122,7 @@ class Rollout:
         """`population`, run as several device calls of `segment_steps` control steps each, with
         `on_segment(steps_done, n_steps)` called on the host after each, so a long rollout can
         report progress (the searches report per generation; five 30 s soft rollouts on a 2-core
-        CPU run for ~18 minutes). The same control step in the same order: the same Score as
+        CPU run for ~7 minutes). The same control step in the same order: the same Score as
         `population` to float rounding. Compiles a settle, a segment (and a shorter last one
         when `segment_steps` does not divide the horizon) and a finish program."""
         if segment_steps < 1:
