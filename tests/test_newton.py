@@ -3,6 +3,7 @@ against MJX's dense ones, and the arrow step's smooth forces (snake_mjx/smooth.p
 on a soft-floor state."""
 
 import copy
+import dataclasses
 import warnings
 
 import jax
@@ -18,13 +19,14 @@ from snake_mjx.config import ModelConfig, SimConfig
 from snake_mjx.sim import Simulator
 
 
-@pytest.fixture(scope="module")
-def pressed():
+def _pressed(condim: int = 3):
     """The straight robot at rest on the soft floor (cap 160 keeps the program small), with a
     random velocity on its dofs so that contacts slide and friction rows are active both ways."""
+    cfg = ModelConfig(sim=SimConfig(max_contact_points=160, newton_hessian="arrow"))
+    cfg = dataclasses.replace(cfg, floor=dataclasses.replace(cfg.floor, condim=condim))
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", UserWarning)  # the contact cap's warning
-        sim = Simulator(ModelConfig(sim=SimConfig(max_contact_points=160, newton_hessian="arrow")))
+        sim = Simulator(cfg)
     mx = sim.model_for(sim.default_params)
     state = jax.jit(sim.init)(mx)
     d = state.data
@@ -33,6 +35,11 @@ def pressed():
     d = d.replace(qvel=d.qvel.at[robot].add(kick))
     d, pool = jax.jit(sim.pool.update)(d, state.pool)
     return sim, jax.jit(sim.pool.place)(mx, pool), d
+
+
+@pytest.fixture(scope="module")
+def pressed():
+    return _pressed()
 
 
 def _dense_rows(m, d):
@@ -80,12 +87,14 @@ def test_arrow_direction_equals_dense_cholesky(pressed):
     assert np.linalg.norm(dense[blocks]) > 0.1 * np.linalg.norm(dense)  # blocks take part
 
 
-def test_arrow_constraint_rows_equal_mjx(pressed):
+@pytest.mark.parametrize("condim", [3, 6])
+def test_arrow_constraint_rows_equal_mjx(pressed, condim):
     """arrow.constraint_rows (contact Jacobians over the robot's dofs and the block's one) gives
     MJX's make_constraint rows: the same efc_D, aref, pos, margin, and efc_J in the arrow split;
     and ArrowJacobian's J @ v and J.T @ f (what MJX's solver functions form during the arrow
-    solve) equal the dense efc_J's products for random v and f."""
-    sim, m, d = pressed
+    solve) equal the dense efc_J's products for random v and f. Condim 6 adds the contacts'
+    rotational rows (torsional and rolling friction)."""
+    sim, m, d = pressed if condim == 3 else _pressed(condim)
     dense, (ours, rows) = jax.jit(lambda m, d: (mjx.fwd_position(m, d),
                                                 smooth.fwd_position(m, d, sim.arrow)))(m, d)
     jac = dense._impl.efc_J
