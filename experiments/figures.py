@@ -494,8 +494,9 @@ def main(argv=None) -> int:
     soft_t30 = evaluation_stats(a.results, EVAL_MATRIX_SOFT_T30)
     if soft_t30:
         names = [n for n in EVAL_MATRIX_SOFT_T30 if (n, "soft") in soft_t30]
+        runs = max(st["n"] for st in soft_t30.values())
         written.append(fig14(soft_t30, names, a.figures / "fig14_soft_T30.png",
-                             "Figure 14 on the soft floor at T = 30 s (evaluate CLI, 5 runs each)", ("soft",)))
+                             f"Figure 14 on the soft floor at T = 30 s (evaluate CLI, {runs} runs each)", ("soft",)))
         blocks["validation_soft_T30"] = validation_md(soft_t30, names, ("soft",))
         blocks["claims_soft_T30"] = claims_md(soft_t30, CLAIM1 + CLAIMS)
     # the matrix again on one floor of another search (validate.py --floors hard --hard ...)
