@@ -42,6 +42,11 @@ class ArrowLayout(NamedTuple):
     body_robot_mask: np.ndarray  # (nbody, nr) bool: robot dof j moves body b
     body_block: np.ndarray  # (nbody,) index into block_dof of the body's dof, -1 if not a block
 
+    def assemble(self, robot_part: jax.Array, block_part: jax.Array) -> jax.Array:
+        """The (nv,) vector with these values at the robot and at the block dofs."""
+        n = self.robot_dof.size + self.block_dof.size
+        return jnp.zeros(n, robot_part.dtype).at[self.robot_dof].set(robot_part).at[self.block_dof].set(block_part)
+
 
 def arrow_layout(mj_model: mujoco.MjModel, block_dof: np.ndarray) -> ArrowLayout:
     """Check that `block_dof` give an arrow-shaped Hessian and return the index arrays.
@@ -147,7 +152,6 @@ class ArrowJacobian(NamedTuple):
 
     rows: RowBlocks
     arrow: ArrowLayout
-    nv: int
     transposed: bool = False
 
     @property
@@ -155,10 +159,10 @@ class ArrowJacobian(NamedTuple):
         return self._replace(transposed=not self.transposed)
 
     def __matmul__(self, x: jax.Array) -> jax.Array:
-        r, b, rows = self.arrow.robot_dof, self.arrow.block_dof, self.rows
+        rows = self.rows
         if self.transposed:  # (nv,) = J^T f
-            on_block = jax.ops.segment_sum(rows.value * x, rows.block, b.size)
-            return jnp.zeros(self.nv, x.dtype).at[r].set(rows.jac_robot.T @ x).at[b].set(on_block)
+            on_block = jax.ops.segment_sum(rows.value * x, rows.block, self.arrow.block_dof.size)
+            return self.arrow.assemble(rows.jac_robot.T @ x, on_block)
         return rows.times(x, self.arrow)  # (nefc,) = J v
 
 

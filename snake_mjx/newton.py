@@ -67,7 +67,7 @@ def arrow_hessian_solve(m: mjx.Model, d: mjx.Data, active: jax.Array, grad: jax.
     factor = jax.scipy.linalg.cho_factor(schur)
     x_r = jax.scipy.linalg.cho_solve(factor, g_r - coupling_over_c @ g_b)
     x_b = (g_b - coupling.T @ x_r) / c
-    return jnp.zeros_like(grad).at[r].set(x_r).at[b].set(x_b)
+    return arrow.assemble(x_r, x_b)
 
 
 def _update_gradient(m, d, ctx, arrow: ArrowLayout, rows: RowBlocks):
@@ -82,7 +82,7 @@ def solve(m: mjx.Model, d: mjx.Data, arrow: ArrowLayout, rows: RowBlocks) -> mjx
     constraint Jacobian the `rows` of `arrow.constraint_rows` (d's own efc_J is not read)."""
     Context = mjx_solver.Context
     d_full = d
-    d = d.replace(_impl=d._impl.replace(efc_J=ArrowJacobian(rows, arrow, m.nv)))
+    d = d.replace(_impl=d._impl.replace(efc_J=ArrowJacobian(rows, arrow)))
 
     def cond(ctx):
         improvement = mjx_solver._rescale(m, d, ctx.prev_cost - ctx.cost)

@@ -108,7 +108,7 @@ def test_arrow_constraint_rows_equal_mjx(pressed, condim):
     np.testing.assert_allclose(rows.value, split.value, atol=1e-5 * scale)
     touches = np.asarray(split.value) != 0
     np.testing.assert_array_equal(np.asarray(rows.block)[touches], np.asarray(split.block)[touches])
-    op = arrow.ArrowJacobian(rows, sim.arrow, m.nv)
+    op = arrow.ArrowJacobian(rows, sim.arrow)
     v, f = (jax.random.normal(key, (n,)) for key, n in zip(jax.random.split(jax.random.PRNGKey(2)), jac.shape[::-1]))
     for got, want in ((op @ v, jac @ v), (op.T @ f, jac.T @ f)):
         np.testing.assert_allclose(np.asarray(got), np.asarray(want), atol=1e-5 * float(jnp.abs(want).max()))
