@@ -30,6 +30,7 @@ import jax
 import jax.numpy as jnp
 import mujoco
 from mujoco import mjx
+from mujoco.mjx._src import forward as mjx_forward
 from mujoco.mjx._src import solver as mjx_solver
 from mujoco.mjx._src import support
 from mujoco.mjx._src.types import DisableBit
@@ -114,13 +115,30 @@ def solve(m: mjx.Model, d: mjx.Data, arrow: ArrowLayout, rows: RowBlocks) -> mjx
                                 "_impl.efc_force": ctx.efc_force})
 
 
+def euler(m: mjx.Model, d: mjx.Data, arrow: ArrowLayout) -> mjx.Data:
+    """`mjx.euler` (semi-implicit in velocity, damping implicit) with (M + dt diag(damping)) solved
+    in the arrow split: a block dof's row of M is its diagonal alone, so the system is a dense
+    nr x nr Cholesky for the robot plus a division per block, where MJX re-factorises all nv
+    dofs through the kinematic tree (factor_m and solve_m, a sequential scan over tree depth)."""
+    if m.opt.disableflags & DisableBit.EULERDAMP:
+        return mjx.euler(m, d)
+    r, b = arrow.robot_dof, arrow.block_dof
+    damping = m.opt.timestep * m.dof_damping
+    m_rr, m_bb = _mass_parts(m, d, arrow)
+    qfrc = d.qfrc_smooth + d.qfrc_constraint
+    factor = jax.scipy.linalg.cho_factor(m_rr + jnp.diag(damping[r]))
+    qacc_r = jax.scipy.linalg.cho_solve(factor, qfrc[r])
+    qacc_b = qfrc[b] / (m_bb + damping[b])
+    return mjx_forward._advance(m, d, d.act_dot, arrow.assemble(qacc_r, qacc_b))
+
+
 def step(m: mjx.Model, d: mjx.Data, arrow: ArrowLayout) -> mjx.Data:
     """`mjx.step` (forward dynamics, then semi-implicit Euler) with the constraint rows in the arrow
-    split and the arrow Newton solve. The dense efc_J is not formed: Data's efc_J is left as it
-    came in (`Simulator.init` zeroes it for the arrow step)."""
+    split, the arrow Newton solve and the arrow Euler update. The dense efc_J is not formed:
+    Data's efc_J is left as it came in (`Simulator.init` zeroes it for the arrow step)."""
     if m.opt.integrator != mujoco.mjtIntegrator.mjINT_EULER:
         raise ValueError("newton.step integrates with Euler only")
     d, rows = smooth_dynamics(m, d, arrow)
     d = solve(m, d, arrow, rows)
     d = mjx.sensor_acc(m, d)
-    return mjx.euler(m, d)
+    return euler(m, d, arrow)

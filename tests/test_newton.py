@@ -126,6 +126,25 @@ def test_arrow_step_equals_mjx_step(pressed):
                                atol=1e-4 * float(jnp.abs(reference.qfrc_constraint).max()))
 
 
+def test_arrow_euler_as_accurate_as_mjx_euler(pressed):
+    """The damped Euler update alone, on one forward state, against the float64 solve of
+    (M + dt diag(damping)) qacc = qfrc: the block dofs' damping (the floor's dampers) and the
+    robot's must both enter. The robot's part is ill-conditioned (cond ~1.6e7 here), so in float32
+    neither MJX's tree factorisation nor the arrow's Cholesky is exact; the arrow update must be
+    as close to the float64 one as MJX's (it is ~9x closer on this state)."""
+    sim, m, d = pressed
+    assert np.any(np.asarray(m.dof_damping)[sim.arrow.block_dof] > 0)
+    d = jax.jit(mjx.forward)(m, d)
+    reference, ours = jax.jit(lambda m, d: (mjx.euler(m, d), newton.euler(m, d, sim.arrow)))(m, d)
+    dt = float(m.opt.timestep)
+    damped = np.asarray(support.full_m(m, d), np.float64) + np.diag(dt * np.asarray(m.dof_damping, np.float64))
+    qfrc = np.asarray(d.qfrc_smooth, np.float64) + np.asarray(d.qfrc_constraint, np.float64)
+    exact = np.asarray(d.qvel, np.float64) + dt * np.linalg.solve(damped, qfrc)
+    error_mjx, error_arrow = (np.abs(np.asarray(x.qvel, np.float64) - exact).max() for x in (reference, ours))
+    assert error_arrow <= max(error_mjx, 1e-6 * np.abs(exact).max())
+    np.testing.assert_allclose(ours.qpos, reference.qpos, atol=1e-6)
+
+
 def test_arrow_layout_rejects_coupled_dofs(pressed):
     sim, _, _ = pressed
     # a robot joint's dof is coupled to the chain through M: not a block dof
