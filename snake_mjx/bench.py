@@ -249,7 +249,8 @@ def _profile_stages(sim, mx):
                                                        mjx.fwd_acceleration if dense
                                                        else smooth.fwd_acceleration)),
         ("constraint solver", on_data(mjx.solve) if dense else arrow_solve),
-        ("integrator (Euler)", on_data(mjx.euler)),
+        ("integrator (Euler)", on_data(mjx.euler) if dense
+         else on_data(lambda m, d: newton.euler(m, d, sim.arrow))),
     ]
 
 
