@@ -14,9 +14,9 @@ from mujoco import mjx
 from mujoco.mjx._src import solver as mjx_solver
 from mujoco.mjx._src import support
 
-from snake_mjx import arrow, newton, smooth
+from snake_mjx import arrow, bench, newton, smooth
 from snake_mjx.config import ModelConfig, SimConfig
-from snake_mjx.sim import Simulator
+from snake_mjx.sim import Simulator, SimState
 
 
 def _pressed(condim: int = 3):
@@ -114,10 +114,22 @@ def test_arrow_constraint_rows_equal_mjx(pressed, condim):
         np.testing.assert_allclose(np.asarray(got), np.asarray(want), atol=1e-5 * float(jnp.abs(want).max()))
 
 
+def _profile_step(sim, m, d):
+    """`bench --profile`'s stages after the pool's (the pool is placed already), composed."""
+    state, rows = SimState(d, None), None
+    for _, stage in bench._profile_stages(sim, m)[1:]:
+        m, state, rows = stage(m, state, rows)
+    return state.data
+
+
 def test_arrow_step_equals_mjx_step(pressed):
+    """The arrow step against `mjx.step`, and the profile's stages (which must time this step)
+    composed against the arrow step."""
     sim, m, d = pressed
-    both = jax.jit(lambda m, d: (mjx.step(m, d), newton.step(m, d, sim.arrow)))
-    reference, ours = both(m, d)
+    three = jax.jit(lambda m, d: (mjx.step(m, d), newton.step(m, d, sim.arrow), _profile_step(sim, m, d)))
+    reference, ours, profiled = three(m, d)
+    for field in ("qpos", "qvel", "qacc"):
+        np.testing.assert_allclose(getattr(profiled, field), getattr(ours, field), rtol=1e-5, atol=1e-6)
     scale = np.linalg.norm(np.asarray(reference.qacc))
     assert np.linalg.norm(np.asarray(ours.qacc - reference.qacc)) <= 1e-4 * scale
     np.testing.assert_allclose(ours.qpos, reference.qpos, atol=1e-6)
