@@ -123,19 +123,22 @@ def _profile_step(sim, m, d):
 
 
 def test_arrow_step_equals_mjx_step(pressed):
-    """The arrow step against `mjx.step`, and the profile's stages (which must time this step)
-    composed against the arrow step."""
+    """The arrow step against `mjx.step`, from the init's zero warm start (the smooth start
+    wins) and from MJX's solution as the warm start (it wins), and the profile's stages (which
+    must time this step) composed against the arrow step."""
     sim, m, d = pressed
     three = jax.jit(lambda m, d: (mjx.step(m, d), newton.step(m, d, sim.arrow), _profile_step(sim, m, d)))
-    reference, ours, profiled = three(m, d)
-    for field in ("qpos", "qvel", "qacc"):
-        np.testing.assert_allclose(getattr(profiled, field), getattr(ours, field), rtol=1e-5, atol=1e-6)
-    scale = np.linalg.norm(np.asarray(reference.qacc))
-    assert np.linalg.norm(np.asarray(ours.qacc - reference.qacc)) <= 1e-4 * scale
-    np.testing.assert_allclose(ours.qpos, reference.qpos, atol=1e-6)
-    assert not np.any(np.asarray(ours._impl.efc_J))  # never formed: Simulator.init's zeros, not stale
-    np.testing.assert_allclose(ours.qfrc_constraint, reference.qfrc_constraint,
-                               atol=1e-4 * float(jnp.abs(reference.qfrc_constraint).max()))
+    for start in ("zero warm start", "solution as warm start"):
+        reference, ours, profiled = three(m, d)
+        for field in ("qpos", "qvel", "qacc"):
+            np.testing.assert_allclose(getattr(profiled, field), getattr(ours, field), rtol=1e-5, atol=1e-6)
+        scale = np.linalg.norm(np.asarray(reference.qacc))
+        assert np.linalg.norm(np.asarray(ours.qacc - reference.qacc)) <= 1e-4 * scale, start
+        np.testing.assert_allclose(ours.qpos, reference.qpos, atol=1e-6)
+        assert not np.any(np.asarray(ours._impl.efc_J))  # never formed: Simulator.init's zeros, not stale
+        np.testing.assert_allclose(ours.qfrc_constraint, reference.qfrc_constraint,
+                                   atol=1e-4 * float(jnp.abs(reference.qfrc_constraint).max()))
+        d = d.replace(qacc_warmstart=reference.qacc)
 
 
 def test_arrow_euler_as_accurate_as_mjx_euler(pressed):
