@@ -99,17 +99,13 @@ def solve(m: mjx.Model, d: mjx.Data, arrow: ArrowLayout, rows: RowBlocks) -> mjx
         ctx = _update_gradient(m, d, ctx, arrow, rows)
         return ctx.replace(search=-ctx.Mgrad, solver_niter=ctx.solver_niter + 1)
 
-    # MJX creates the warm and the smooth start's contexts to compare their costs, then a third
-    # at the chosen qacc; a context is a function of qacc alone, so the chosen one is kept (the
-    # same context, one of ~7% of the CPU solve's work saved)
-    smth = Context.create(m, d.replace(qacc=d.qacc_smooth), grad=False)
-    ctx = smth
+    qacc = d.qacc_smooth
     if not m.opt.disableflags & DisableBit.WARMSTART:
         warm = Context.create(m, d.replace(qacc=d.qacc_warmstart), grad=False)
-        use_warm = warm.cost < smth.cost
-        ctx = jax.tree_util.tree_map(lambda w, s: jnp.where(use_warm, w, s), warm, smth)
-    d = d.replace(qacc=ctx.qacc)
-    ctx = _update_gradient(m, d, ctx, arrow, rows)
+        smth = Context.create(m, d.replace(qacc=d.qacc_smooth), grad=False)
+        qacc = jnp.where(warm.cost < smth.cost, d.qacc_warmstart, d.qacc_smooth)
+    d = d.replace(qacc=qacc)
+    ctx = _update_gradient(m, d, Context.create(m, d, grad=False), arrow, rows)
     ctx = ctx.replace(search=-ctx.Mgrad)
     if m.opt.iterations == 1:
         ctx = body(ctx)
