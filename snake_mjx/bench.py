@@ -239,9 +239,7 @@ def _profile_stages(sim, mx):
     dense = sim.arrow is None
     return [
         ("block pool (update, place)", pool),
-        ("kinematics, inertia, factor M", on_data(mjx.kinematics, mjx.com_pos, mjx.camlight,
-                                                  mjx.tendon, mjx.crb, mjx.tendon_armature,
-                                                  mjx.factor_m)),
+        ("kinematics, inertia, factor M", on_data(*smooth.KINEMATICS)),
         ("collision", on_data(mjx.collision)),
         ("constraint rows (make_constraint)" if dense else "constraint rows (arrow split)",
          on_data(mjx.make_constraint, mjx.transmission) if dense else arrow_rows),

@@ -45,11 +45,16 @@ def fwd_acceleration(m: mjx.Model, d: mjx.Data) -> mjx.Data:
     return d.replace(qfrc_smooth=qfrc_smooth, qacc_smooth=mjx_smooth.solve_m(m, d, qfrc_smooth))
 
 
+# `mjx.fwd_position`'s stages before collision, in its order (kinematics, inertia, factor M);
+# `bench --profile` times them as one stage
+KINEMATICS = (mjx.kinematics, mjx.com_pos, mjx.camlight, mjx.tendon, mjx.crb, mjx.tendon_armature,
+              mjx.factor_m)
+
+
 def fwd_position(m: mjx.Model, d: mjx.Data, arrow: ArrowLayout) -> tuple[mjx.Data, RowBlocks]:
     """`mjx.fwd_position` (kinematics, inertia, collision, constraint rows, transmission) with the
     constraint rows in the arrow split (`arrow.constraint_rows`)."""
-    for fn in (mjx.kinematics, mjx.com_pos, mjx.camlight, mjx.tendon, mjx.crb,
-               mjx.tendon_armature, mjx.factor_m, mjx.collision):
+    for fn in KINEMATICS + (mjx.collision,):
         d = fn(m, d)
     d, rows = constraint_rows(m, d, arrow)
     return mjx.transmission(m, d), rows

@@ -124,7 +124,7 @@ def _profile_step(sim, m, d):
 
 def test_arrow_step_equals_mjx_step(pressed):
     """The arrow step against `mjx.step`, from the init's zero warm start (the smooth start
-    wins) and from MJX's solution as the warm start (it wins), and the profile's stages (which
+    wins) and from MJX's solution as the warm start (which should win), and the profile's stages (which
     must time this step) composed against the arrow step."""
     sim, m, d = pressed
     three = jax.jit(lambda m, d: (mjx.step(m, d), newton.step(m, d, sim.arrow), _profile_step(sim, m, d)))
@@ -165,7 +165,7 @@ def test_arrow_layout_rejects_coupled_dofs(pressed):
     # a robot joint's dof is coupled to the chain through M: not a block dof
     with pytest.raises(ValueError, match="world child"):
         arrow.arrow_layout(sim.mj_model, np.append(sim.layout.block_dof.ravel(),
-                                                    sim.layout.joint_dof[0]))
+                                                   sim.layout.joint_dof[0]))
     with pytest.raises(ValueError, match="lie in"):
         arrow.arrow_layout(sim.mj_model, [sim.mj_model.nv])
     blocks = sim.layout.block_dof.ravel()
