@@ -54,9 +54,10 @@ def histories(folder: Path) -> dict[str, np.ndarray]:
 
 
 # The searches of issue 5 (experiments/results/search_NAME) and what each is, for Figure 11 and
-# Table 1: the paper's two floors, then the hard floor with rolling friction (docs/results.md,
-# claim 1) at the search horizons we could afford and at the paper's T = 30 s.
-SEARCHES = (("soft", "soft floor"), ("hard", "hard floor"), ("hard_rolling", "hard floor, rolling friction"),
+# Table 1: the paper's two floors at the horizons we could afford first, the soft floor at the
+# paper's T = 30 s, then the hard floor with rolling friction (docs/results.md, claim 1) at both.
+SEARCHES = (("soft", "soft floor"), ("soft_T30", "soft floor, T = 30 s"), ("hard", "hard floor"),
+            ("hard_rolling", "hard floor, rolling friction"),
             ("hard_rolling_T30", "hard floor, rolling friction, T = 30 s"))
 
 
@@ -185,10 +186,13 @@ def table1(results: Path) -> str:
         recs = [json.loads(p.read_text()) for p in sorted((results / f"search_{name}").glob("run_*/best.json"))]
         if recs:
             ours[name] = min(recs, key=lambda r: r["f"])
-    # paper soft, ours soft, paper hard, then every hard search of ours
-    cols = [("paper, soft (alpha)", paper["soft"]), ("ours, soft", ours.get("soft")),
-            ("paper, hard (beta)", paper["hard"])] + [
-        (f"ours, {what.replace('floor, ', '')}", ours.get(name)) for name, what in SEARCHES[1:]]
+    # paper soft, every soft search of ours, paper hard, then every hard search of ours
+    def columns(floor):
+        return [(f"ours, {what.replace('floor, ', '')}", ours.get(name))
+                for name, what in SEARCHES if name.split("_")[0] == floor]
+
+    cols = ([("paper, soft (alpha)", paper["soft"])] + columns("soft") +
+            [("paper, hard (beta)", paper["hard"])] + columns("hard"))
     head = ("| parameter | " + " | ".join(c for c, _ in cols) + " |\n| --- |" + " ---: |" * len(cols) + "\n")
     lines = []
     for k in PARAM_NAMES:
@@ -246,7 +250,8 @@ def evaluations_md(results: Path) -> str:
 EVAL_MATRIX_SOFT_T30 = {name: f"evaluate_{stem}_soft_T30_cpu" for name, stem in (
     ("alpha", "alpha"), ("beta", "beta"), ("alpha'", "alpha_nofb"), ("beta'", "beta_nofb"),
     ("paper alpha", "paper_alpha"), ("paper beta", "paper_beta"), ("paper alpha'", "paper_alpha_nofb"),
-    ("paper beta'", "paper_beta_nofb"), ("before search", "before_search"))}
+    ("paper beta'", "paper_beta_nofb"), ("before search", "before_search"),
+    ("alpha T30", "alpha_T30"), ("alpha T30'", "alpha_T30_nofb"))}
 
 
 def evaluation_stats(results: Path, stems: dict[str, str]) -> dict:
@@ -290,6 +295,11 @@ CLAIMS = [(2, floor, mine, other) for floor, mine, other in (
 
 # Claim 1 (the search improves on its start) on each floor, for the T = 30 s soft matrix.
 CLAIM1 = [(1, "soft", "alpha", "before search"), (1, "hard", "beta", "before search")]
+
+# The soft T = 30 s matrix's claims: claim 1, the paper's claims 2 and 3 for every set, and again
+# for "alpha T30", the best of the soft search at the paper's horizon (session 14).
+CLAIMS_SOFT_T30 = CLAIM1 + CLAIMS + [(1, "soft", "alpha T30", "before search"), (2, "soft", "alpha T30", "beta"),
+                                     (2, "soft", "alpha T30", "paper beta"), (3, "soft", "alpha T30", "alpha T30'")]
 
 
 def claims_md(stats: dict, claims=CLAIMS) -> str:
@@ -498,7 +508,7 @@ def main(argv=None) -> int:
         written.append(fig14(soft_t30, names, a.figures / "fig14_soft_T30.png",
                              f"Figure 14 on the soft floor at T = 30 s (evaluate CLI, {runs} runs each)", ("soft",)))
         blocks["validation_soft_T30"] = validation_md(soft_t30, names, ("soft",))
-        blocks["claims_soft_T30"] = claims_md(soft_t30, CLAIM1 + CLAIMS)
+        blocks["claims_soft_T30"] = claims_md(soft_t30, CLAIMS_SOFT_T30)
     # the matrix again on one floor of another search (validate.py --floors hard --hard ...)
     for folder, what in EXTRA_VALIDATIONS:
         val = a.results / folder / "validation.csv"
