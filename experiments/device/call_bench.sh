@@ -17,6 +17,10 @@
 #             soft and hard profiles beside them (session 9); session 10 adds the arrow Newton
 #             solve (--newton-hessian arrow, snake_mjx/newton.py) and drops the rows that failed
 #             the fidelity check or are model changes (Newton 1, elliptic, 24 slots, cap 384).
+#   target:   issue 3's two targets with the arrow solve on one host (session 14 measured the
+#             arrow step on an H200 but only against session 7's pool on another host): the C
+#             pools, then 256 soft rollouts of the full T = 30 s, then the step at 256 and 1024
+#             (until SOFT_UNTIL s); then the same 256 rollouts at dt = 4 ms (until LIMIT s).
 # Since session 10 the package's default soft step is the arrow solve, so every row and stage
 # that means MJX's own dense Newton says --newton-hessian dense (the stages above ran so).
 # steps and rollouts ran in session 7 (docs/benchmarks.md; rollouts as the same commands inline).
@@ -83,5 +87,11 @@ case "${1:-steps}" in
     wait
     echo "== levers done at $SECONDS s"
     for row in "${rows[@]}"; do name=${row%%|*}; echo "-- $name"; grep -v "^#\|warp" $OUT/levers/$name.log | tail -9; done ;;
-  *) echo "usage: call_bench.sh steps|rollouts|profile|caps|levers" >&2; exit 2 ;;
+  target)
+    bench ${SOFT_UNTIL:-420} --floors soft --solvers Newton --newton-hessian arrow --max-contact-points 256 \
+      --rollouts 256 --duration 30 --c-duration 1 --batches 256,1024 --steps 20 --c-steps 300 \
+      --out $OUT/bench_soft_arrow_target.json
+    bench ${LIMIT:-585} --floors soft --solvers Newton --newton-hessian arrow --max-contact-points 256 \
+      --timestep 0.004 --rollouts 256 --duration 30 --no-c --batches '' --out $OUT/bench_soft_arrow_dt4ms_rollouts256.json ;;
+  *) echo "usage: call_bench.sh steps|rollouts|profile|caps|levers|target" >&2; exit 2 ;;
 esac
