@@ -92,7 +92,8 @@ def fig11(results: Path, figures: Path) -> Path:
 
 # validate.py run on one floor of another search: (folder under results = results.md's block
 # name, what it is)
-EXTRA_VALIDATIONS = (("validation_hard_rolling_T30", "MJX, hard floor with rolling friction, T = 30 s"),
+EXTRA_VALIDATIONS = (("validation_soft_T30_searches", "MJX, soft floor, T = 30 s, the T = 30 s searches"),
+                     ("validation_hard_rolling_T30", "MJX, hard floor with rolling friction, T = 30 s"),
                      ("validation_hard_T30", "MJX, hard floor (condim 3), T = 30 s"))
 
 MOVED_M = 0.05  # |d| over T above which a run counts as having moved (table's "moved" column)
@@ -159,6 +160,7 @@ def fig12_13(traces: Path, path: Path, panels=FIG12_13_PANELS, what: str = "") -
         return None
     data = np.load(traces)
     dt = float(data["dt"])
+    panels = [pn for pn in panels if pn[0] in data]  # a one-floor validation has two of the four
     from snake_mjx.plots import draw_top_view
 
     plt = _plt()
@@ -251,7 +253,8 @@ EVAL_MATRIX_SOFT_T30 = {name: f"evaluate_{stem}_soft_T30_cpu" for name, stem in 
     ("alpha", "alpha"), ("beta", "beta"), ("alpha'", "alpha_nofb"), ("beta'", "beta_nofb"),
     ("paper alpha", "paper_alpha"), ("paper beta", "paper_beta"), ("paper alpha'", "paper_alpha_nofb"),
     ("paper beta'", "paper_beta_nofb"), ("before search", "before_search"),
-    ("alpha T30", "alpha_T30"), ("alpha T30'", "alpha_T30_nofb"))}
+    ("alpha T30", "alpha_T30"), ("alpha T30'", "alpha_T30_nofb"),
+    ("beta T30 (rolling)", "beta_rolling_T30"), ("beta T30 (rolling)'", "beta_rolling_T30_nofb"))}
 
 
 def evaluation_stats(results: Path, stems: dict[str, str]) -> dict:
@@ -299,7 +302,9 @@ CLAIM1 = [(1, "soft", "alpha", "before search"), (1, "hard", "beta", "before sea
 # The soft T = 30 s matrix's claims: claim 1, the paper's claims 2 and 3 for every set, and again
 # for "alpha T30", the best of the soft search at the paper's horizon (session 14).
 CLAIMS_SOFT_T30 = CLAIM1 + CLAIMS + [(1, "soft", "alpha T30", "before search"), (2, "soft", "alpha T30", "beta"),
-                                     (2, "soft", "alpha T30", "paper beta"), (3, "soft", "alpha T30", "alpha T30'")]
+                                     (2, "soft", "alpha T30", "paper beta"), (2, "soft", "alpha T30", "beta T30 (rolling)"),
+                                     (3, "soft", "alpha T30", "alpha T30'"),
+                                     (3, "soft", "beta T30 (rolling)", "beta T30 (rolling)'")]
 
 
 def claims_md(stats: dict, claims=CLAIMS) -> str:
@@ -513,7 +518,7 @@ def main(argv=None) -> int:
     for folder, what in EXTRA_VALIDATIONS:
         val = a.results / folder / "validation.csv"
         t = fig12_13(a.results / folder / "top_view_traces.npz", a.figures / f"fig12_13_{folder}.png",
-                     FIG12_13_PANELS[2:], f", {what}")
+                     FIG12_13_PANELS, f", {what}")
         if t:
             written.append(t)
         if val.exists():
