@@ -91,10 +91,10 @@ def fig11(results: Path, figures: Path) -> Path:
 
 
 # validate.py run on one floor of another search: (folder under results = results.md's block
-# name, what it is)
-EXTRA_VALIDATIONS = (("validation_soft_T30_searches", "MJX, soft floor, T = 30 s, the T = 30 s searches"),
-                     ("validation_hard_rolling_T30", "MJX, hard floor with rolling friction, T = 30 s"),
-                     ("validation_hard_T30", "MJX, hard floor (condim 3), T = 30 s"))
+# name, what it is, whether results.md has a claims_FOLDER block for it)
+EXTRA_VALIDATIONS = (("validation_soft_T30_searches", "MJX, soft floor, T = 30 s, the T = 30 s searches", True),
+                     ("validation_hard_rolling_T30", "MJX, hard floor with rolling friction, T = 30 s", False),
+                     ("validation_hard_T30", "MJX, hard floor (condim 3), T = 30 s", False))
 
 MOVED_M = 0.05  # |d| over T above which a run counts as having moved (table's "moved" column)
 
@@ -515,7 +515,7 @@ def main(argv=None) -> int:
         blocks["validation_soft_T30"] = validation_md(soft_t30, names, ("soft",))
         blocks["claims_soft_T30"] = claims_md(soft_t30, CLAIMS_SOFT_T30)
     # the matrix again on one floor of another search (validate.py --floors hard --hard ...)
-    for folder, what in EXTRA_VALIDATIONS:
+    for folder, what, with_claims in EXTRA_VALIDATIONS:
         val = a.results / folder / "validation.csv"
         t = fig12_13(a.results / folder / "top_view_traces.npz", a.figures / f"fig12_13_{folder}.png",
                      FIG12_13_PANELS, f", {what}")
@@ -526,6 +526,8 @@ def main(argv=None) -> int:
             stats = validation_table(rows)
             names = list(dict.fromkeys(r["params"] for r in rows))  # the conditions in the order they ran
             blocks[folder] = validation_md(stats, names, sorted({fl for _, fl in stats}))
+            if with_claims:  # the comparisons whose conditions ran (claims_md drops the others)
+                blocks[f"claims_{folder}"] = claims_md(stats, CLAIM1 + CLAIMS)
     t = fig12_13(a.results / "top_view_traces.npz", a.figures / "fig12_13_top_views.png")
     if t:
         written.append(t)
