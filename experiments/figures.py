@@ -98,6 +98,28 @@ EXTRA_VALIDATIONS = (("validation_soft_T30_searches", "MJX, soft floor, T = 30 s
 
 MOVED_M = 0.05  # |d| over T above which a run counts as having moved (table's "moved" column)
 
+# Figure 14 at the paper's horizon (session 14): the soft floor's matrix with both T = 30 s
+# searches' bests beside the same sets and keys on the rolling-friction hard floor, whose rows
+# of the soft T = 30 s search's best are named "alpha T30" there (None: rows left out, the
+# T = 5 s soft search's alpha). "before search" is each floor's own search start.
+T30_MATRIX = (("validation_soft_T30_searches", {}),
+              ("validation_hard_rolling_T30", {"alpha": None, "alpha'": None, "alpha T30": "alpha",
+                                               "alpha T30'": "alpha'"}))
+
+
+def t30_matrix_rows(results: Path) -> list[dict]:
+    """validate.py's rows of both floors of the T = 30 s matrix ([] unless both ran)."""
+    rows = []
+    for folder, rename in T30_MATRIX:
+        path = results / folder / "validation.csv"
+        if not path.exists():
+            return []
+        for r in read_csv(path):
+            name = rename.get(r["params"], r["params"])
+            if name is not None:
+                rows.append(dict(r, params=name))
+    return rows
+
 
 def validation_table(rows: list[dict]) -> dict:
     """(params, floor) -> {f, V, P: (mean, std), runs: {f, V, P: values}, median_f, moved, n}."""
@@ -506,6 +528,16 @@ def main(argv=None) -> int:
                              f"Figure 14 with the paper's Table 1 parameters in our simulator ({how})"))
         blocks["validation"] = validation_md(stats, ours + paper + ["before search"])
         blocks["claims"] = claims_md(stats)
+    rows = t30_matrix_rows(a.results)
+    if rows:
+        stats = validation_table(rows)
+        ours, paper = ["alpha", "beta", "alpha'", "beta'"], ["paper alpha", "paper beta", "paper alpha'", "paper beta'"]
+        written.append(fig14(stats, ours, a.figures / "fig14_T30_ours.png",
+                             "Figure 14 at T = 30 s with our T = 30 s searches' parameters (5 runs each)"))
+        written.append(fig14(stats, paper, a.figures / "fig14_T30_paper.png",
+                             "Figure 14 at T = 30 s with the paper's Table 1 parameters (5 runs each)"))
+        blocks["validation_T30"] = validation_md(stats, ours + paper + ["before search"])
+        blocks["claims_T30"] = claims_md(stats, CLAIM1 + CLAIMS)
     soft_t30 = evaluation_stats(a.results, EVAL_MATRIX_SOFT_T30)
     if soft_t30:
         names = [n for n in EVAL_MATRIX_SOFT_T30 if (n, "soft") in soft_t30]
