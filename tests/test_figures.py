@@ -65,6 +65,16 @@ def make_fixture(results: Path, rng) -> dict:
         for n in names:
             for r in range(2):
                 w.writerow([n, "'" not in n, "hard", r, 1000.0 + r, 0.1, 500.0, 3.0, r == 1 and n == "beta"])
+        for r in range(2):  # the soft T = 30 s search's best, appended under its own name
+            w.writerow(["alpha T30", True, "hard", r, 3000.0 + r, 0.1, 400.0, 3.0, False])
+    # the matrix on the soft floor alone with both T = 30 s searches (Figure 14 at T = 30 s)
+    (results / "validation_soft_T30_searches").mkdir()
+    with open(results / "validation_soft_T30_searches" / "validation.csv", "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["params", "feedback", "floor", "run", "f", "V", "P", "displacement", "diverged"])
+        for n in names:
+            for r in range(2):
+                w.writerow([n, "'" not in n, "soft", r, 2000.0 + r, 0.05, 300.0, 1.5, False])
     # a plain-MuJoCo re-run (experiments/check_in_c.py), one of its runs diverged
     runs = [{"run": r, "f": 900.0 + r, "displacement": 1.0} for r in range(2)] + [
         {"run": 2, "f": None, "diverged_at_s": 9.8}]
@@ -100,7 +110,8 @@ def test_figures_regenerate_from_results_alone(tmp_path):
     assert load_figures().main(["--results", str(results), "--figures", str(figures), "--doc", str(doc)]) == 0
     for name in ("fig11_convergence.png", "fig14_validation_ours.png", "fig14_validation_paper.png",
                  "fig12_13_top_views.png", "sweep_compare.png", "sweep_search/sweep_params.png",
-                 "fig12_13_validation_hard_rolling_T30.png", "fig14_soft_T30.png"):
+                 "fig12_13_validation_hard_rolling_T30.png", "fig14_soft_T30.png", "fig14_T30_ours.png",
+                 "fig14_T30_paper.png"):
         assert (figures / name).stat().st_size > 5000, name
     text = doc.read_text()
     soft_best = min((bests[("soft", s)] for s in (0, 1)), key=lambda r: r["f"])
@@ -109,6 +120,13 @@ def test_figures_regenerate_from_results_alone(tmp_path):
     assert "| 3 | hard | paper beta | " in text  # the claims table, one row per comparison
     block = text.split("<!-- BEGIN generated:validation_hard_rolling_T30 -->")[1].split("<!-- END")[0]
     assert "f on soft" not in block and "| beta | 1000.0 ± 0.0 | 1000.0 | 1/1 |" in block  # hard only
+    # Figure 14 at T = 30 s: the soft-only and hard-only matrices side by side, the hard floor's
+    # alpha taken from its "alpha T30" rows (the T = 5 s alpha's rows left out)
+    block = text.split("<!-- BEGIN generated:validation_T30 -->")[1].split("<!-- END")[0]
+    assert "| alpha | 2000.5 ± 0.5 | 2000.5 | 2/2 |" in block and "| 3000.5 ± 0.5 | 3000.5 | 2/2 |" in block
+    assert "alpha T30" not in block
+    block = text.split("<!-- BEGIN generated:claims_T30 -->")[1].split("<!-- END")[0]
+    assert "| 2 | hard | beta | 1000 ± 0; 1000 | alpha | 3000 ± 0.5; 3000 | yes | yes |" in block
     block = text.split("<!-- BEGIN generated:validation_soft_T30 -->")[1].split("<!-- END")[0]
     assert "f on hard" not in block and "| before search | 5010.0 ± 8.2 | 5010.0 | 3/3 |" in block
     assert "| alpha' |" not in block  # a condition without its file is left out
