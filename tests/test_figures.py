@@ -22,6 +22,15 @@ def load_figures():
     return mod
 
 
+def write_validation(folder: Path, rows: list[list]) -> None:
+    """validate.py's validation.csv in `folder`."""
+    folder.mkdir(parents=True, exist_ok=True)
+    with open(folder / "validation.csv", "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["params", "feedback", "floor", "run", "f", "V", "P", "displacement", "diverged"])
+        w.writerows(rows)
+
+
 def make_fixture(results: Path, rng) -> dict:
     """Small results in the layout the experiments write: 2 seeds per floor, a validation matrix."""
     bests = {}
@@ -39,13 +48,8 @@ def make_fixture(results: Path, rng) -> dict:
             bests[(floor, seed)] = rec
     names = ["alpha", "beta", "alpha'", "beta'", "paper alpha", "paper beta", "paper alpha'",
              "paper beta'", "before search"]
-    with open(results / "validation.csv", "w", newline="") as fh:
-        w = csv.writer(fh)
-        w.writerow(["params", "feedback", "floor", "run", "f", "V", "P", "displacement", "diverged"])
-        for n in names:
-            for floor in ("soft", "hard"):
-                for r in range(3):
-                    w.writerow([n, "'" not in n, floor, r, rng.uniform(100, 900), 0.02, 3.0, 0.6, False])
+    write_validation(results, [[n, "'" not in n, floor, r, rng.uniform(100, 900), 0.02, 3.0, 0.6, False]
+                               for n in names for floor in ("soft", "hard") for r in range(3)])
     # issue 6: a search sweep, a robust gait and alpha over two soft floors and the hard one
     floors = [("soft", "1000", "1"), ("soft", "100000", "1"), ("hard", "", "1")]
     for name, extra in (("sweep_search", "generations"), ("sweep_eval_robust", "f_std"),
@@ -58,23 +62,14 @@ def make_fixture(results: Path, rng) -> dict:
                   for k, E, mu in floors]
         (results / name / "sweep.csv").write_text("\n".join(lines) + "\n")
     # the matrix on the hard floor alone, from another search (validate.py --floors hard)
-    (results / "validation_hard_rolling_T30").mkdir()
-    with open(results / "validation_hard_rolling_T30" / "validation.csv", "w", newline="") as fh:
-        w = csv.writer(fh)
-        w.writerow(["params", "feedback", "floor", "run", "f", "V", "P", "displacement", "diverged"])
-        for n in names:
-            for r in range(2):
-                w.writerow([n, "'" not in n, "hard", r, 1000.0 + r, 0.1, 500.0, 3.0, r == 1 and n == "beta"])
-        for r in range(2):  # the soft T = 30 s search's best, appended under its own name
-            w.writerow(["alpha T30", True, "hard", r, 3000.0 + r, 0.1, 400.0, 3.0, False])
+    # (its last rows: the soft T = 30 s search's best, appended under its own name)
+    write_validation(results / "validation_hard_rolling_T30",
+                     [[n, "'" not in n, "hard", r, 1000.0 + r, 0.1, 500.0, 3.0, r == 1 and n == "beta"]
+                      for n in names for r in range(2)] +
+                     [["alpha T30", True, "hard", r, 3000.0 + r, 0.1, 400.0, 3.0, False] for r in range(2)])
     # the matrix on the soft floor alone with both T = 30 s searches (Figure 14 at T = 30 s)
-    (results / "validation_soft_T30_searches").mkdir()
-    with open(results / "validation_soft_T30_searches" / "validation.csv", "w", newline="") as fh:
-        w = csv.writer(fh)
-        w.writerow(["params", "feedback", "floor", "run", "f", "V", "P", "displacement", "diverged"])
-        for n in names:
-            for r in range(2):
-                w.writerow([n, "'" not in n, "soft", r, 2000.0 + r, 0.05, 300.0, 1.5, False])
+    write_validation(results / "validation_soft_T30_searches",
+                     [[n, "'" not in n, "soft", r, 2000.0 + r, 0.05, 300.0, 1.5, False] for n in names for r in range(2)])
     # a plain-MuJoCo re-run (experiments/check_in_c.py), one of its runs diverged
     runs = [{"run": r, "f": 900.0 + r, "displacement": 1.0} for r in range(2)] + [
         {"run": 2, "f": None, "diverged_at_s": 9.8}]
