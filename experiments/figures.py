@@ -318,7 +318,7 @@ CLAIMS = [(2, floor, mine, other) for floor, mine, other in (
     (3, floor, name, name + "'") for name in ("alpha", "beta", "paper alpha", "paper beta") for floor in ("soft", "hard")]
 
 
-# Claim 1 (the search improves on its start) on each floor, for the T = 30 s soft matrix.
+# Claim 1 (the search improves on its start) on each floor, for the T = 30 s matrices.
 CLAIM1 = [(1, "soft", "alpha", "before search"), (1, "hard", "beta", "before search")]
 
 # The soft T = 30 s matrix's claims: claim 1, the paper's claims 2 and 3 for every set, and again
@@ -352,6 +352,23 @@ def claims_md(stats: dict, claims=CLAIMS) -> str:
         lines.append(f"| {claim} | {floor} | {mine} | {cell(a)} | {other} | {cell(b)} | {yes(a['f'][0] < b['f'][0])} "
                      f"| {yes(a['median_f'] < b['median_f'])} | {welch:.2g} | {mw:.2g} |")
     return head + "\n".join(lines)
+
+
+OURS = ["alpha", "beta", "alpha'", "beta'"]  # the paper's four conditions, our parameter sets
+PAPER = [f"paper {n}" for n in OURS]  # the same with the paper's Table 1 sets
+
+
+def runs_each(stats: dict) -> int:
+    """The most runs of any condition in `validation_table` stats (for a figure's title)."""
+    return max(st["n"] for st in stats.values())
+
+
+def figure14_matrix(stats: dict, stem: Path, ours_title: str, paper_title: str, claims=CLAIMS):
+    """One validation matrix on both floors as the paper's Figure 14: the bar charts of our sets
+    and of the paper's (STEM_ours.png, STEM_paper.png), its table and its claims table."""
+    paths = [fig14(stats, OURS, stem.with_name(stem.name + "_ours.png"), ours_title),
+             fig14(stats, PAPER, stem.with_name(stem.name + "_paper.png"), paper_title)]
+    return paths, validation_md(stats, OURS + PAPER + ["before search"]), claims_md(stats, claims)
 
 
 # Issue 6: each series of the floor comparison is one sweep.csv under experiments/results/;
@@ -516,41 +533,34 @@ def main(argv=None) -> int:
     val = a.results / "validation.csv"
     if val.exists():
         stats = validation_table(read_csv(val))
-        ours = ["alpha", "beta", "alpha'", "beta'"]
-        paper = ["paper alpha", "paper beta", "paper alpha'", "paper beta'"]
         src = a.results / "validation_sources.json"
         src = json.loads(src.read_text()) if src.exists() else {}
-        n = max(st["n"] for st in stats.values())
-        how = f"{n} runs each" + (f", T = {src['duration']:g} s" if "duration" in src else "")
-        written.append(fig14(stats, ours, a.figures / "fig14_validation_ours.png",
-                             f"Figure 14 with our parameters ({how})"))
-        written.append(fig14(stats, paper, a.figures / "fig14_validation_paper.png",
-                             f"Figure 14 with the paper's Table 1 parameters in our simulator ({how})"))
-        blocks["validation"] = validation_md(stats, ours + paper + ["before search"])
-        blocks["claims"] = claims_md(stats)
+        how = f"{runs_each(stats)} runs each" + (f", T = {src['duration']:g} s" if "duration" in src else "")
+        paths, blocks["validation"], blocks["claims"] = figure14_matrix(
+            stats, a.figures / "fig14_validation", f"Figure 14 with our parameters ({how})",
+            f"Figure 14 with the paper's Table 1 parameters in our simulator ({how})")
+        written += paths
     rows = t30_matrix_rows(a.results)
     if rows:
         stats = validation_table(rows)
-        ours, paper = ["alpha", "beta", "alpha'", "beta'"], ["paper alpha", "paper beta", "paper alpha'", "paper beta'"]
-        written.append(fig14(stats, ours, a.figures / "fig14_T30_ours.png",
-                             "Figure 14 at T = 30 s with our T = 30 s searches' parameters (5 runs each)"))
-        written.append(fig14(stats, paper, a.figures / "fig14_T30_paper.png",
-                             "Figure 14 at T = 30 s with the paper's Table 1 parameters (5 runs each)"))
-        blocks["validation_T30"] = validation_md(stats, ours + paper + ["before search"])
-        blocks["claims_T30"] = claims_md(stats, CLAIM1 + CLAIMS)
+        how = f"{runs_each(stats)} runs each"
+        paths, blocks["validation_T30"], blocks["claims_T30"] = figure14_matrix(
+            stats, a.figures / "fig14_T30", f"Figure 14 at T = 30 s with our T = 30 s searches' parameters ({how})",
+            f"Figure 14 at T = 30 s with the paper's Table 1 parameters ({how})", CLAIM1 + CLAIMS)
+        written += paths
     soft_t30 = evaluation_stats(a.results, EVAL_MATRIX_SOFT_T30)
     if soft_t30:
         names = [n for n in EVAL_MATRIX_SOFT_T30 if (n, "soft") in soft_t30]
-        runs = max(st["n"] for st in soft_t30.values())
         written.append(fig14(soft_t30, names, a.figures / "fig14_soft_T30.png",
-                             f"Figure 14 on the soft floor at T = 30 s (evaluate CLI, {runs} runs each)", ("soft",)))
+                             f"Figure 14 on the soft floor at T = 30 s (evaluate CLI, {runs_each(soft_t30)} runs each)",
+                             ("soft",)))
         blocks["validation_soft_T30"] = validation_md(soft_t30, names, ("soft",))
         blocks["claims_soft_T30"] = claims_md(soft_t30, CLAIMS_SOFT_T30)
     # the matrix again on one floor of another search (validate.py --floors hard --hard ...)
     for folder, what, with_claims in EXTRA_VALIDATIONS:
         val = a.results / folder / "validation.csv"
         t = fig12_13(a.results / folder / "top_view_traces.npz", a.figures / f"fig12_13_{folder}.png",
-                     FIG12_13_PANELS, f", {what}")
+                     what=f", {what}")
         if t:
             written.append(t)
         if val.exists():
