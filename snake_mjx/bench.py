@@ -252,6 +252,38 @@ def _profile_stages(sim, mx):
     ]
 
 
+def _rows_placeholder(sim, mx, state):
+    """The arrow step's Jacobian rows before their stage has run (zeros of their shape), the
+    initial carry of a program made of the step's stages; None for MJX's own step."""
+    import jax
+
+    if sim.arrow is None:
+        return None
+    from snake_mjx.arrow import constraint_rows
+    shapes = jax.eval_shape(jax.vmap(lambda s: constraint_rows(mx, s.data, sim.arrow)[1]), state)
+    return jax.tree_util.tree_map(lambda x: jax.numpy.zeros(x.shape, x.dtype), shapes)
+
+
+def _repeat_stages(mx, stages, steps: int, scoped: bool = False):
+    """A jitted program that runs `stages` (`_profile_stages`, or a prefix of them) on a batch
+    `steps` times: carry (state, rows) -> (state, rows). Each repetition nudges qpos by 1e-9 rad:
+    without it the stages' inputs are loop-invariant and XLA hoists them out of the loop
+    (measured: collision "cost" 0.05 ms). `scoped` puts stage k under `jax.named_scope`
+    'snake_stage_k' (`bench_trace` finds its kernels by it)."""
+    import jax
+
+    def one(carry):
+        s, rows = carry
+        s = s._replace(data=s.data.replace(qpos=s.data.qpos + 1e-9))
+        m = mx
+        for k, (_, fn) in enumerate(stages):
+            with jax.named_scope(f"snake_stage_{k}") if scoped else contextlib.nullcontext():
+                m, s, rows = fn(m, s, rows)
+        return s, rows
+
+    return jax.jit(lambda c: jax.lax.scan(lambda c, _: (jax.vmap(one)(c), None), c, None, length=steps)[0])
+
+
 def in_contact_state(sim, mx, batch: int):
     """A batch of `batch` robots after 100 scripted sidewinding steps from rest, so that they
     stand and slide in contact (the state that the profiles time their stages on)."""
@@ -284,11 +316,7 @@ def bench_profile(floor: str, batch: int, steps: int, solver: str = "Newton", on
     mx = sim.model_for(sim.default_params)
     state = in_contact_state(sim, mx, batch)
     stages = _profile_stages(sim, mx)
-    jac_rows0 = None  # the arrow step's Jacobian rows before their stage has run (zeros of their shape)
-    if sim.arrow is not None:
-        from snake_mjx.arrow import constraint_rows
-        shapes = jax.eval_shape(jax.vmap(lambda s: constraint_rows(mx, s.data, sim.arrow)[1]), state)
-        jac_rows0 = jax.tree_util.tree_map(lambda x: jax.numpy.zeros(x.shape, x.dtype), shapes)
+    jac_rows0 = _rows_placeholder(sim, mx, state)
     rows, programs = [], []  # programs compiled so far; rows[i] times programs[i]
     result = {"engine": "mjx-profile", "floor": floor, "batch": batch, "steps": steps,
               **_levers(cfg), "stages": rows}
@@ -296,31 +324,49 @@ def bench_profile(floor: str, batch: int, steps: int, solver: str = "Newton", on
     def time_compiled():  # time every compiled prefix not yet timed, in order
         for program in programs[len(rows):]:
             prev_ms = rows[-1]["prefix_ms"] if rows else 0.0
-            rows.append(_time_prefix(*program, state, steps, prev_ms, gate))
+            rows.append(_time_prefix(*program, (state, jac_rows0), steps, prev_ms, gate))
             if on_stage is not None:
                 on_stage(result)
 
     for k in range(1, len(stages) + 1):
-        prefix = [fn for _, fn in stages[:k]]
-
-        def one(carry, prefix=prefix):
-            # a 1e-9 rad nudge per repetition: without it the stages' inputs are loop-invariant
-            # and XLA hoists them out of the timing loop (measured: collision "cost" 0.05 ms)
-            s, jac_rows = carry
-            s = s._replace(data=s.data.replace(qpos=s.data.qpos + 1e-9))
-            m = mx
-            for fn in prefix:
-                m, s, jac_rows = fn(m, s, jac_rows)
-            return s, jac_rows
-
-        run = jax.jit(lambda st, one=one: jax.lax.scan(
-            lambda c, _: (jax.vmap(one)(c), None), (st, jac_rows0), None, length=steps)[0])
+        run = _repeat_stages(mx, stages[:k], steps)
         t0 = time.perf_counter()
-        programs.append((stages[k - 1][0], run.lower(state).compile(), time.perf_counter() - t0))
+        programs.append((stages[k - 1][0], run.lower((state, jac_rows0)).compile(), time.perf_counter() - t0))
         if gate.dir is None:  # alone: time each prefix as soon as it is compiled
             time_compiled()
     time_compiled()
     return result
+
+
+def bench_trace(floor: str, batch: int, steps: int, trace_dir: str, solver: str = "Newton",
+                gate: TimingGate = _NO_GATE, **levers) -> dict:
+    """Where a batched step's device time goes, from one profiler trace of one compiled program
+    (`snake_mjx.devicetrace`): the step's stages (`_profile_stages`, each under its own named
+    scope) repeated `steps` times in a jitted scan, on `bench_profile`'s state (100 scripted
+    sidewinding steps, the robot in contact). Two compiles (that state's and the program's), where
+    `bench_profile` needs one per stage, and it also measures the device's idle time between
+    kernels (launches, loop predicates). The trace runs under the `gate`'s lock."""
+    import jax
+
+    from snake_mjx.devicetrace import trace_program
+    from snake_mjx.sim import Simulator
+
+    cfg = _model_config(floor, solver, **levers)
+    sim = Simulator(cfg)
+    mx = sim.model_for(sim.default_params)
+    stages = _profile_stages(sim, mx)
+    scopes = {f"snake_stage_{k}": name for k, (name, _) in enumerate(stages)}
+    state = in_contact_state(sim, mx, batch)
+    jac_rows0 = _rows_placeholder(sim, mx, state)
+    run = _repeat_stages(mx, stages, steps, scoped=True)
+    t0 = time.perf_counter()
+    compiled = run.lower((state, jac_rows0)).compile()
+    compile_s = time.perf_counter() - t0
+    print(f"# trace {floor} batch {batch}: compiled in {compile_s:.1f} s", flush=True)
+    with gate.timing():
+        result = trace_program(compiled, ((state, jac_rows0),), steps, trace_dir, scopes)
+    return {"engine": "mjx-trace", "floor": floor, "batch": batch, "steps": steps, **_levers(cfg),
+            "compile_s": compile_s, **result}
 
 
 def _time_prefix(stage: str, compiled, compile_s: float, state, steps: int, prev_ms: float,
@@ -394,6 +440,15 @@ def bench_c(floor: str, steps: int, processes: int) -> dict:
             "model": "same MJCF" if floor == "hard" else "full static field 1.8 m x 0.8 m"}
 
 
+def print_trace(r: dict) -> None:
+    """`bench_trace`'s table: per step, each stage's kernel time and count, busy, idle and wall."""
+    print(f"trace     {r['floor']:5} batch {r['batch']}: {r['untraced_wall_ms']:.3f} ms a step untraced; "
+          f"traced {r['wall_ms']:.3f} ms: kernels busy {r['busy_ms']:.3f} ms, idle {r['idle_ms']:.3f} ms, "
+          f"{r['kernels_per_step']:.0f} kernels a step")
+    for st in r["stages"]:
+        print(f"trace       {st['stage']:36} {st['kernel_ms']:8.3f} ms {st['kernels']:8.1f} kernels", flush=True)
+
+
 def main(argv=None) -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--floors", default="hard,soft")
@@ -415,6 +470,9 @@ def main(argv=None) -> None:
     p.add_argument("--c-duration", type=float, default=2.0, help="C rollout length (scaled to 30 s)")
     p.add_argument("--profile", type=int, default=0,
                    help="batch at which to time the step's stages (0: skip)")
+    p.add_argument("--trace", type=int, default=0,
+                   help="batch at which to trace the step's device time by stage (0: skip)")
+    p.add_argument("--trace-dir", default="bench_trace", help="where --trace writes its trace")
     p.add_argument("--gate", default=None, metavar="DIR:N:DEADLINE",
                    help="share one GPU with N-1 other bench processes (TimingGate): compile, wait "
                         "for all N or Unix time DEADLINE, then time under a lock in DIR")
@@ -448,6 +506,12 @@ def main(argv=None) -> None:
                       flush=True)
             bench_profile(floor, a.profile, a.steps, a.solvers.split(",")[0], on_stage, gate,
                           **levers)
+        if a.trace:
+            r = bench_trace(floor, a.trace, a.steps, f"{a.trace_dir}/{floor}", a.solvers.split(",")[0],
+                            gate, **levers)
+            results.append(r)
+            keep()
+            print_trace(r)
         # the C pools first: seconds each, so a call cut off in a long MJX row still has them
         if a.rollouts and not a.no_c:
             r = bench_c_rollout(floor, a.c_duration, a.processes, a.duration)

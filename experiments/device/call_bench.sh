@@ -21,6 +21,9 @@
 #             arrow step on an H200 but only against session 7's pool on another host): the C
 #             pools, then 256 soft rollouts of the full T = 30 s, then the step at 256 and 1024
 #             (until SOFT_UNTIL s); then the same 256 rollouts at dt = 4 ms (until LIMIT s).
+#   latency:  what bounds the soft step's latency (session 15): the step at 256 beside itself
+#             under XLA's command buffers for while loops, Newton 2 / line search 3, and the device
+#             traces of the soft and hard steps (bench.py --trace), gated side by side.
 # Since session 10 the package's default soft step is the arrow solve, so every row and stage
 # that means MJX's own dense Newton says --newton-hessian dense (the stages above ran so).
 # steps and rollouts ran in session 7 (docs/benchmarks.md; rollouts as the same commands inline).
@@ -30,6 +33,25 @@ source experiments/device/setup.sh
 bench() { local until=$1; shift
   timeout $(( until - SECONDS )) python3 -m snake_mjx.bench "$@" 2>&1 | q
   echo "== bench $* done at $SECONDS s"; }
+# gated ROW...: one bench process per row ("name|bench arguments|environment"), side by side on
+# the card under bench.py's --gate (they compile at once on the 16 cores, then time one at a time),
+# each on the soft floor at batch 64 unless its arguments say otherwise; ROWS (a grep -E pattern
+# of row names) runs a subset, e.g. ROWS='^cap160$|newton2_ls3$'
+gated() {
+  local keep=() row name args env
+  for row in "$@"; do grep -qE "${ROWS:-.}" <<< "${row%%|*}" && keep+=("$row"); done
+  mkdir -p $OUT/levers
+  local gate="$(mktemp -d /tmp/bench_gate.XXXX):${#keep[@]}:$(( $(date +%s) + ${GATE_S:-360} ))"
+  for row in "${keep[@]}"; do
+    IFS='|' read -r name args env <<< "$row"
+    eval "XLA_PYTHON_CLIENT_PREALLOCATE=false $env timeout $(( ${LIMIT:-560} - SECONDS )) \
+      python3 -m snake_mjx.bench --floors soft --solvers Newton --batches 64 --steps 20 --no-c \
+      $args --gate $gate --out $OUT/levers/$name.json" > $OUT/levers/$name.log 2>&1 &
+  done
+  wait
+  echo "== gated rows done at $SECONDS s"
+  for row in "${keep[@]}"; do name=${row%%|*}; echo "-- $name"; grep -v "^#\|warp" $OUT/levers/$name.log | tail -12; done
+}
 case "${1:-steps}" in
   steps)
     bench ${SOFT_UNTIL:-330} --floors soft --solvers Newton --newton-hessian dense --max-contact-points 160 \
@@ -54,7 +76,6 @@ case "${1:-steps}" in
         --no-c --out $OUT/bench_soft_cap${cap}_step64.json
     done ;;
   levers)
-    # name|bench arguments; every row on the soft floor, batch 64 unless it says otherwise
     rows=(
       "cap160|--max-contact-points 160 --newton-hessian dense"
       "cap256|--max-contact-points 256 --newton-hessian dense"
@@ -73,25 +94,28 @@ case "${1:-steps}" in
       "cap256_arrow_rollouts256|--max-contact-points 256 --newton-hessian arrow --rollouts 256 --duration 5 --batches ''"
       "soft_profile_arrow|--max-contact-points 256 --newton-hessian arrow --profile 64 --batches ''"
     )
-    # ROWS (a grep -E pattern of row names) runs a subset, e.g. ROWS='^cap160$|newton2_ls3$'
-    keep=(); for row in "${rows[@]}"; do grep -qE "${ROWS:-.}" <<< "${row%%|*}" && keep+=("$row"); done
-    rows=("${keep[@]}")
-    mkdir -p $OUT/levers
-    gate="$(mktemp -d /tmp/bench_gate.XXXX):${#rows[@]}:$(( $(date +%s) + ${GATE_S:-360} ))"
-    for row in "${rows[@]}"; do
-      name=${row%%|*}; args=${row#*|}
-      eval "XLA_PYTHON_CLIENT_PREALLOCATE=false timeout $(( ${LIMIT:-560} - SECONDS )) \
-        python3 -m snake_mjx.bench --floors soft --solvers Newton --batches 64 --steps 20 --no-c \
-        $args --gate $gate --out $OUT/levers/$name.json" > $OUT/levers/$name.log 2>&1 &
-    done
-    wait
-    echo "== levers done at $SECONDS s"
-    for row in "${rows[@]}"; do name=${row%%|*}; echo "-- $name"; grep -v "^#\|warp" $OUT/levers/$name.log | tail -9; done ;;
+    gated "${rows[@]}" ;;
+  latency)
+    # what bounds the soft step's latency at batch 256 (cap 256, arrow): the step alone, under
+    # XLA's command buffers for while loops and conditionals (CUDA graphs with conditional nodes:
+    # no host round trip per solver / line-search iteration), with Newton 2 / line search 3, the
+    # device trace of its stages (bench --trace: kernels, busy and idle time) on both floors
+    cb="XLA_FLAGS=--xla_gpu_enable_command_buffer=+WHILE,+CONDITIONAL"
+    rows=(
+      "soft_b256|--max-contact-points 256 --newton-hessian arrow --batches 256|"
+      "soft_b256_cmdbuf|--max-contact-points 256 --newton-hessian arrow --batches 256|$cb"
+      "soft_b64_cmdbuf|--max-contact-points 256 --newton-hessian arrow --batches 64|$cb"
+      "soft_b256_newton2_ls3|--max-contact-points 256 --newton-hessian arrow --iterations 2 --ls-iterations 3 --batches 256|"
+      "soft_trace_b256|--max-contact-points 256 --newton-hessian arrow --trace 256 --trace-dir $OUT/trace --batches ''|"
+      "hard_trace_b64|--floors hard --trace 64 --trace-dir $OUT/trace --batches ''|"
+    )
+    gated "${rows[@]}"
+    rm -rf $OUT/trace ;;  # the raw traces are large; their tables are in the JSON
   target)
     bench ${SOFT_UNTIL:-420} --floors soft --solvers Newton --newton-hessian arrow --max-contact-points 256 \
       --rollouts 256 --duration 30 --c-duration 1 --batches 256,1024 --steps 20 --c-steps 300 \
       --out $OUT/bench_soft_arrow_target.json
     bench ${LIMIT:-585} --floors soft --solvers Newton --newton-hessian arrow --max-contact-points 256 \
       --timestep 0.004 --rollouts 256 --duration 30 --no-c --batches '' --out $OUT/bench_soft_arrow_dt4ms_rollouts256.json ;;
-  *) echo "usage: call_bench.sh steps|rollouts|profile|caps|levers|target" >&2; exit 2 ;;
+  *) echo "usage: call_bench.sh steps|rollouts|profile|caps|levers|latency|target" >&2; exit 2 ;;
 esac

@@ -1,0 +1,64 @@
+"""`snake_mjx.devicetrace`: a profiler trace's device time attributed to named stages (what
+`bench --trace` reports for the GPU step), checked on the CPU backend with a program whose stages'
+costs are known apart."""
+
+import snake_mjx  # noqa: F401  (XLA flags before jax)
+
+import jax
+import jax.numpy as jnp
+import pytest
+
+from snake_mjx import devicetrace
+from snake_mjx.devicetrace import OTHER, DeviceOp
+
+
+def _op(name, start, duration):
+    return DeviceOp(name, "", "line", float(start), float(duration))
+
+
+def test_leaves_drop_an_event_that_contains_others_and_busy_is_the_union():
+    loop, inner1, inner2, after = _op("while.1", 0, 100), _op("f.1", 10, 20), _op("f.2", 40, 30), _op("g", 150, 10)
+    leaves = devicetrace._leaves([inner2, loop, after, inner1])
+    assert [op.hlo_op for op in leaves] == ["f.1", "f.2", "g"]
+    # two overlapping operations (another stream) count once: [0, 50) and [30, 80) are 80, c 10 more
+    assert devicetrace.busy_ns([_op("a", 0, 50), _op("b", 30, 50), _op("c", 100, 10)]) == 90.0
+
+
+def test_hlo_op_names_read_instruction_metadata():
+    text = ('  %fusion.3 = f32[4]{0} fusion(f32[4]{0} %p), kind=kLoop, calls=%fused, '
+            'metadata={op_name="jit(run)/while/body/snake_stage_1/mul" source_file="x.py"}\n'
+            '  ROOT %copy.7 = f32[4]{0} copy(f32[4]{0} %fusion.3)\n'
+            '  ROOT %dot.2 = f32[4,4]{1,0} dot(%a, %b), metadata={op_name="jit(run)/snake_stage_0/dot_general"}\n')
+    assert devicetrace.hlo_op_names(text) == {"fusion.3": "jit(run)/while/body/snake_stage_1/mul",
+                                              "dot.2": "jit(run)/snake_stage_0/dot_general"}
+
+
+@pytest.fixture(scope="module")
+def traced(tmp_path_factory):
+    """A scan of two scoped stages, one 512x the other's multiply-adds, traced on the CPU."""
+
+    def body(carry, _):
+        small, big = carry
+        with jax.named_scope("snake_stage_0"):
+            small = jnp.tanh(small @ small)
+        with jax.named_scope("snake_stage_1"):
+            big = jnp.tanh(big @ big)
+        return (small, big), None
+
+    steps = 4
+    program = jax.jit(lambda c: jax.lax.scan(body, c, None, length=steps)[0])
+    args = ((jnp.eye(32) * 0.5, jnp.eye(256) * 0.5),)
+    compiled = program.lower(*args).compile()
+    scopes = {"snake_stage_0": "small", "snake_stage_1": "big"}
+    return devicetrace.trace_program(compiled, args, steps, tmp_path_factory.mktemp("trace"), scopes), steps
+
+
+def test_trace_attributes_each_stage_its_kernels(traced):
+    result, steps = traced
+    stages = {s["stage"]: s for s in result["stages"]}
+    assert set(stages) == {"small", "big", OTHER}
+    assert stages["small"]["kernels"] >= 1 and stages["big"]["kernels"] >= 1  # per step
+    assert stages["big"]["kernel_ms"] > 4 * stages["small"]["kernel_ms"] > 0
+    assert 0 < result["busy_ms"] <= result["wall_ms"]
+    assert result["untraced_wall_ms"] > 0
+    assert result["kernels_per_step"] == pytest.approx(sum(s["kernels"] for s in result["stages"]))
