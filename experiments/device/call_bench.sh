@@ -100,7 +100,8 @@ case "${1:-steps}" in
     # what bounds the soft step's latency at batch 256 (cap 256, arrow): the step alone, under
     # XLA's command buffers for while loops and conditionals (CUDA graphs with conditional nodes:
     # no host round trip per solver / line-search iteration), with Newton 2 / line search 3, the
-    # device trace of its stages (bench --trace: kernels, busy and idle time) on both floors
+    # device trace of its stages (bench --trace: kernels, busy and idle time) on both floors; and
+    # (ROWS=rollouts) 256 soft rollouts of T = 30 s with Newton 2 / line search 3, at dt 2 and 4 ms
     cb="XLA_FLAGS=--xla_gpu_enable_command_buffer=+WHILE,+CONDITIONAL"
     rows=(
       "soft_b256|--max-contact-points 256 --newton-hessian arrow --batches 256|"
@@ -109,6 +110,8 @@ case "${1:-steps}" in
       "soft_b256_newton2_ls3|--max-contact-points 256 --newton-hessian arrow --iterations 2 --ls-iterations 3 --batches 256|"
       "soft_trace_b256|--max-contact-points 256 --newton-hessian arrow --trace 256 --trace-dir $OUT/trace --batches ''|"
       "hard_trace_b64|--floors hard --trace 64 --trace-dir $OUT/trace --batches ''|"
+      "soft_rollouts256_newton2_ls3|--max-contact-points 256 --newton-hessian arrow --iterations 2 --ls-iterations 3 --rollouts 256 --duration 30 --batches ''|"
+      "soft_rollouts256_dt4ms_newton2_ls3|--max-contact-points 256 --newton-hessian arrow --timestep 0.004 --iterations 2 --ls-iterations 3 --rollouts 256 --duration 30 --batches ''|"
     )
     gated "${rows[@]}"
     rm -rf $OUT/trace ;;  # the raw traces are large; their tables are in the JSON
