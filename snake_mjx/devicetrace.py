@@ -134,6 +134,8 @@ def attribute(ops: list[DeviceOp], op_names: dict[str, str], scopes: dict[str, s
         label = next((lab for scope, lab in scopes.items() if scope in op_name), OTHER)
         stages[label]["kernel_ms"] += op.duration_ns / 1e6 / steps
         stages[label]["kernels"] += 1 / steps
+    for st in stages.values():  # per-step sums of many events: round off the float dust
+        st["kernel_ms"], st["kernels"] = round(st["kernel_ms"], 6), round(st["kernels"], 3)
     busy_ms = busy_ns(ops) / 1e6 / steps
     wall_ms = wall_s * 1e3 / steps
     return {"stages": list(stages.values()), "kernels_per_step": len(ops) / steps,
