@@ -106,6 +106,7 @@ case "${1:-steps}" in
     rows=(
       "soft_b256|--max-contact-points 256 --newton-hessian arrow --batches 256|"
       "soft_b256_cmdbuf|--max-contact-points 256 --newton-hessian arrow --batches 256|$cb"
+      "soft_b64|--max-contact-points 256 --newton-hessian arrow --batches 64|"
       "soft_b64_cmdbuf|--max-contact-points 256 --newton-hessian arrow --batches 64|$cb"
       "soft_b256_newton2_ls3|--max-contact-points 256 --newton-hessian arrow --iterations 2 --ls-iterations 3 --batches 256|"
       "soft_trace_b256|--max-contact-points 256 --newton-hessian arrow --trace 256 --trace-dir $OUT/trace --batches ''|"
