@@ -62,3 +62,21 @@ def test_trace_attributes_each_stage_its_kernels(traced):
     assert 0 < result["busy_ms"] <= result["wall_ms"]
     assert result["untraced_wall_ms"] > 0
     assert result["kernels_per_step"] == pytest.approx(sum(s["kernels"] for s in result["stages"]))
+
+
+def test_bench_trace_finds_every_stage_of_the_hard_step(tmp_path):
+    """`bench --trace` on MJX's own hard-floor step: each of its stages (the block pool aside, which
+    the hard floor lacks) runs kernels under its scope, and they are most of the step's."""
+    from snake_mjx import bench
+
+    result = bench.bench_trace("hard", 2, 3, str(tmp_path), "Newton")
+    stages = {s["stage"]: s for s in result["stages"]}
+    assert len(stages) == 8  # the seven stages of `_profile_stages` and the unattributed rest
+    for label, st in stages.items():
+        if label.startswith("block pool"):
+            assert st["kernels"] == 0
+        elif label != OTHER:
+            assert st["kernels"] > 0 and st["kernel_ms"] > 0, label
+    attributed = sum(st["kernel_ms"] for label, st in stages.items() if label != OTHER)
+    assert attributed > stages[OTHER]["kernel_ms"]
+    assert result["busy_ms"] <= result["wall_ms"]
