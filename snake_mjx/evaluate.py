@@ -6,6 +6,10 @@ and the mean and standard deviation, and writes them as JSON with `--out`. Progr
 time reached, elapsed, what is left) goes to stderr every `--progress-every` s of simulated time.
 
     python -m snake_mjx.evaluate --floor soft --params experiments/params/table1_soft.json
+
+`--set section.key=value` changes the model ([robot], [servo], [floor], [sim] of a search config,
+e.g. `--set sim.timestep=0.004 --set sim.iterations=2`): to score a gait under the model a search
+ran with, or what a speed lever does to a found gait's f.
 """
 
 from __future__ import annotations
@@ -20,23 +24,43 @@ from pathlib import Path
 
 import numpy as np
 
+from snake_mjx.configfile import ConfigError, parse_assignment
 from snake_mjx.params import ParamsError, load_params, params_to_dict
 
 FIELDS = ("f", "V", "P", "displacement", "W")
+MODEL_SECTIONS = ("robot", "servo", "floor", "sim")  # what --set may change
+
+
+def model_config(floor: str, overrides: dict | None = None):
+    """The ModelConfig of `floor` (the package defaults) with `overrides` ({section: {key: value}},
+    model sections only; the floor's kind is `floor`) applied and checked as a config file's are."""
+    from snake_mjx.config import FloorConfig, ModelConfig, SearchConfig
+    from snake_mjx.configfile import apply
+
+    overrides = overrides or {}
+    other = sorted(set(overrides) - set(MODEL_SECTIONS))
+    if other:
+        raise ConfigError(f"--set changes the model only ({', '.join(MODEL_SECTIONS)}), not [{other[0]}]")
+    if "kind" in overrides.get("floor", {}):
+        raise ConfigError("the floor's kind is --floor's, not floor.kind")
+    cfg = apply(SearchConfig(floor=FloorConfig(kind=floor)), overrides)
+    return ModelConfig(robot=cfg.robot, servo=cfg.servo, floor=cfg.floor, sim=cfg.sim)
 
 
 def evaluate(floor: str, params: np.ndarray, *, runs: int = 5, seed: int = 0, duration: float = 30.0,
-             feedback: bool = True, progress_every: float = 1.0, log=None) -> dict:
+             feedback: bool = True, progress_every: float = 1.0, log=None,
+             model_overrides: dict | None = None) -> dict:
     """f, V, P, |d|, W of `runs` rollouts of `params` (one batch), with `log(line)` told the
-    simulated time reached every `progress_every` s of it (segments of one device call each)."""
+    simulated time reached every `progress_every` s of it (segments of one device call each), on
+    the floor's default model changed by `model_overrides` (`model_config`)."""
     import jax
     import jax.numpy as jnp
 
-    from snake_mjx.config import FloorConfig, ModelConfig, ObjectiveConfig
+    from snake_mjx.config import ObjectiveConfig
     from snake_mjx.rollout import Rollout
     from snake_mjx.sim import Simulator
 
-    sim = Simulator(ModelConfig(floor=FloorConfig(kind=floor)))
+    sim = Simulator(model_config(floor, model_overrides))
     ro = Rollout(sim, objective=ObjectiveConfig(duration=duration))
     keys = jax.random.split(jax.random.PRNGKey(seed), runs)
     batch = jnp.broadcast_to(jnp.asarray(params), (runs, params.size))
@@ -68,7 +92,8 @@ def evaluate(floor: str, params: np.ndarray, *, runs: int = 5, seed: int = 0, du
     mean = {k: float(np.mean([r[k] for r in ok])) if ok else None for k in FIELDS}
     std = {k: float(np.std([r[k] for r in ok])) if ok else None for k in FIELDS}
     return {"floor": floor, "feedback": feedback, "duration": duration, "seed": seed,
-            "params": params_to_dict(params), "runs": rows, "mean": mean, "std": std,
+            "params": params_to_dict(params), "model_overrides": model_overrides or {},
+            "runs": rows, "mean": mean, "std": std,
             "device": str(jax.devices()[0]), "seconds": seconds}
 
 
@@ -84,6 +109,9 @@ def main(argv=None) -> int:
     p.add_argument("--out", help="write the results as JSON here")
     p.add_argument("--progress-every", type=float, default=1.0, metavar="S",
                    help="report progress on stderr every S s of simulated time (default 1)")
+    p.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE",
+                   help="change the model, e.g. --set sim.timestep=0.004 (robot, servo, floor, sim; "
+                        "repeatable)")
     a = p.parse_args(argv)
     if a.runs < 1:
         p.error("--runs must be at least 1")
@@ -93,14 +121,22 @@ def main(argv=None) -> int:
         p.error("--progress-every must be positive")
     try:
         params = load_params(a.params)
-    except ParamsError as e:
+        overrides: dict = {}
+        for text in a.set:
+            section, key, value = parse_assignment(text)
+            overrides.setdefault(section, {})[key] = value
+        model_config(a.floor, overrides)  # bad values fail here, before anything compiles
+    except (ParamsError, ConfigError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
     res = evaluate(a.floor, params, runs=a.runs, seed=a.seed, duration=a.duration,
                    feedback=not a.no_feedback, progress_every=a.progress_every,
-                   log=lambda line: print(line, file=sys.stderr, flush=True))
-    print(f"{a.params} on the {a.floor} floor, feedback {'off' if a.no_feedback else 'on'}, "
-          f"T = {a.duration:g} s, {a.runs} runs ({res['seconds']:.1f} s on {res['device']})")
+                   log=lambda line: print(line, file=sys.stderr, flush=True),
+                   model_overrides=overrides)
+    changed = ", ".join(a.set)
+    print(f"{a.params} on the {a.floor} floor{f' ({changed})' if changed else ''}, feedback "
+          f"{'off' if a.no_feedback else 'on'}, T = {a.duration:g} s, {a.runs} runs "
+          f"({res['seconds']:.1f} s on {res['device']})")
     print(f"{'run':>4} {'f':>10} {'V m/s':>9} {'P W':>9} {'|d| m':>8}")
     for i, r in enumerate(res["runs"]):
         flag = "  diverged" if r["diverged"] else ""

@@ -64,3 +64,18 @@ def test_parameter_files_with_internal_parameters():
         params_from_dict({**base, "beta": 5.0})
     with pytest.raises(ValueError, match="positive"):
         params_from_dict({**full, "tau": 0.0})
+
+
+def test_evaluate_set_changes_the_model_and_rejects_what_is_not_the_model(capsys):
+    from snake_mjx.evaluate import model_config
+    from snake_mjx.sim import Simulator
+
+    cfg = model_config("hard", {"sim": {"timestep": 0.004, "iterations": 2}})
+    assert (cfg.floor.kind, cfg.sim.timestep, cfg.sim.iterations) == ("hard", 0.004, 2)
+    assert Simulator(cfg).mj_model.opt.timestep == pytest.approx(0.004)
+    assert model_config("soft").floor.kind == "soft"
+    for bad, message in [("ga.population=8", "model only"), ("floor.kind=hard", "--floor"),
+                         ("sim.timestep=fast", "must be a number"), ("sim.dt=0.004", "unknown config key"),
+                         ("timestep=0.004", "section.key=value")]:
+        assert main(["--floor", "hard", "--params", str(HARD), "--set", bad]) == 2, bad
+        assert message in capsys.readouterr().err, bad
