@@ -250,9 +250,10 @@ def c_checks_md(results: Path) -> str:
 
 def evaluations_md(results: Path) -> str:
     """Every `python -m snake_mjx.evaluate ... --out evaluate_*.json` kept in the results: f, V, P
-    over its runs (its own seeded perturbations, not validate.py's keys)."""
-    head = ("| file | floor | feedback | T (s) | f per run | f (mean ± sd; median) | V (m/s) | P (W) | moved | diverged |\n"
-            "| --- | --- | --- | ---: | --- | ---: | ---: | ---: | ---: | ---: |\n")
+    over its runs (its own seeded perturbations, not validate.py's keys), and the model changes
+    it ran under (`evaluate --set`; '-' for the floor's default model)."""
+    head = ("| file | floor | model changes | feedback | T (s) | f per run | f (mean ± sd; median) | V (m/s) | P (W) | moved | diverged |\n"
+            "| --- | --- | --- | --- | ---: | --- | ---: | ---: | ---: | ---: | ---: |\n")
     lines = []
     for path in sorted(results.glob("evaluate_*.json")):
         d = json.loads(path.read_text())
@@ -262,7 +263,9 @@ def evaluations_md(results: Path) -> str:
                  f"{P.mean():.1f} ± {P.std():.1f}") if ok else "- | - | -"
         moved = sum(r["displacement"] > MOVED_M for r in ok)
         per_run = ", ".join("diverged" if r["diverged"] else f"{r['f']:.4g}" for r in d["runs"])
-        lines.append(f"| `{path.stem}` | {d['floor']} | {'on' if d['feedback'] else 'off'} | "
+        changes = ", ".join(f"{sec}.{k} = {v}" for sec, kv in d.get("model_overrides", {}).items()
+                            for k, v in kv.items()) or "-"
+        lines.append(f"| `{path.stem}` | {d['floor']} | {changes} | {'on' if d['feedback'] else 'off'} | "
                      f"{d['duration']:g} | {per_run} | {stats} | "
                      f"{moved}/{len(d['runs'])} | {len(d['runs']) - len(ok)} |")
     return head + "\n".join(lines) + ("\n\nmean ± standard deviation over the runs that did not "

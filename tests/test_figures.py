@@ -76,9 +76,10 @@ def make_fixture(results: Path, rng) -> dict:
     (results / "check_in_c_fixture.json").write_text(json.dumps(
         {"params": "x.json", "label": "fixture gait", "floor": "hard", "feedback": True, "duration": 30.0,
          "contacts": {"condim": 6, "torsional_friction": 0.0, "rolling_friction": 1e-3}, "runs": runs}))
-    # an evaluate CLI result (python -m snake_mjx.evaluate --out), one run diverged
+    # an evaluate CLI result (python -m snake_mjx.evaluate --set sim.timestep=0.004 --out), one run diverged
     (results / "evaluate_fixture.json").write_text(json.dumps(
-        {"floor": "soft", "feedback": False, "duration": 30.0, "seed": 0, "runs": [
+        {"floor": "soft", "feedback": False, "duration": 30.0, "seed": 0,
+         "model_overrides": {"sim": {"timestep": 0.004}}, "runs": [
             {"f": 1000.0 + 2 * r, "V": 0.1, "P": 500.0, "displacement": 3.0, "W": 1.5e4, "diverged": False}
             for r in range(2)] + [{"f": float("inf"), "V": 0.0, "P": 0.0, "displacement": 0.0, "W": 0.0,
                                    "diverged": True}]}))
@@ -130,7 +131,7 @@ def test_figures_regenerate_from_results_alone(tmp_path):
     assert "| 2 | soft | alpha |" in block and "| 3 |" not in block  # claim 3 needs alpha'
     # the C re-runs: the diverged run is counted and left out of the mean
     assert "| fixture gait | `check_in_c_fixture` | 30 | condim 6, rolling 0.001 m | 900, 901, diverged | 900.5 ± 0.5; 900.5 | 2/3 | 1 |" in text
-    assert ("| `evaluate_fixture` | soft | off | 30 | 1000, 1002, diverged | 1001 ± 1; 1001 | "
+    assert ("| `evaluate_fixture` | soft | sim.timestep = 0.004 | off | 30 | 1000, 1002, diverged | 1001 ± 1; 1001 | "
             "0.1000 ± 0.0000 | 500.0 ± 0.0 | 2/3 | 1 |") in text
     block = text.split("<!-- BEGIN generated:sweeps -->")[1].split("<!-- END generated:sweeps -->")[0]
     sweep_rows = [line for line in block.splitlines() if line.startswith(("| 1,000 |", "| 100,000 |", "| hard |"))]
