@@ -7,8 +7,10 @@ is the time between them (launches, and the host round trip of every `while_loop
 predicate). Here the step is compiled once with each stage under its own `jax.named_scope`, run
 under the profiler, and every device operation in the trace is attributed to the stage whose
 scope its HLO metadata names. The result per step: each stage's kernel time and kernel count, the
-kernels' busy time in all, and the wall time, whose difference from the busy time is the device
-idle between kernels.
+kernels' busy time in all, and the wall time of the traced run and of an untraced one. The
+profiler slows a run (on an H200 the hard step took 1.70 ms traced against 1.10 untraced), so
+the busy time is to be read against the untraced wall: the gap is the device's idle time between
+kernels, at most (docs/benchmarks.md, session 15: the soft step is busy 94% of it).
 
 The trace is read with `jax.profiler.ProfileData` (no TensorFlow or TensorBoard needed). On the
 GPU the operations are the device plane's kernel and copy events; on the CPU (the tests) the XLA
@@ -26,7 +28,7 @@ from pathlib import Path
 # an HLO instruction and its metadata's op_name (the JAX name stack, named scopes included)
 _INSTRUCTION = re.compile(r"^\s*(?:ROOT\s+)?%?([\w.\-]+)\s*=.*?metadata=\{[^}]*?op_name=\"([^\"]*)\"",
                           re.MULTILINE)
-OTHER = "unattributed (no stage scope: carry copies, loop control)"
+OTHER = "unattributed (no stage scope: e.g. carry copies)"
 
 
 def hlo_op_names(hlo_text: str) -> dict[str, str]:
