@@ -339,13 +339,14 @@ def bench_profile(floor: str, batch: int, steps: int, solver: str = "Newton", on
 
 
 def bench_trace(floor: str, batch: int, steps: int, trace_dir: str, solver: str = "Newton",
-                gate: TimingGate = _NO_GATE, **levers) -> dict:
+                gate: TimingGate = _NO_GATE, in_contact: bool = True, **levers) -> dict:
     """Where a batched step's device time goes, from one profiler trace of one compiled program
     (`snake_mjx.devicetrace`): the step's stages (`_profile_stages`, each under its own named
     scope) repeated `steps` times in a jitted scan, on `bench_profile`'s state (100 scripted
-    sidewinding steps, the robot in contact). Two compiles (that state's and the program's), where
-    `bench_profile` needs one per stage, and it also measures the device's idle time between
-    kernels (launches, loop predicates). The trace runs under the `gate`'s lock."""
+    sidewinding steps, the robot in contact; `in_contact=False`: the robot at rest, one compile
+    less). Two compiles (that state's and the program's), where `bench_profile` needs one per
+    stage, and it also measures the device's idle time between kernels (launches, loop
+    predicates). The trace runs under the `gate`'s lock."""
     import jax
 
     from snake_mjx.devicetrace import trace_program
@@ -356,7 +357,10 @@ def bench_trace(floor: str, batch: int, steps: int, trace_dir: str, solver: str 
     mx = sim.model_for(sim.default_params)
     stages = _profile_stages(sim, mx)
     scopes = {f"snake_stage_{k}": name for k, (name, _) in enumerate(stages)}
-    state = in_contact_state(sim, mx, batch)
+    if in_contact:
+        state = in_contact_state(sim, mx, batch)
+    else:
+        state = jax.device_put(jax.vmap(lambda _: sim.init(mx))(jax.numpy.arange(batch)), jax.devices()[0])
     jac_rows0 = _rows_placeholder(sim, mx, state)
     run = _repeat_stages(mx, stages, steps, scoped=True)
     t0 = time.perf_counter()

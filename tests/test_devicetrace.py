@@ -69,7 +69,7 @@ def test_bench_trace_finds_every_stage_of_the_hard_step(tmp_path):
     the hard floor lacks) runs kernels under its scope, and they are most of the step's."""
     from snake_mjx import bench
 
-    result = bench.bench_trace("hard", 2, 3, str(tmp_path), "Newton")
+    result = bench.bench_trace("hard", 2, 3, str(tmp_path), "Newton", in_contact=False)  # one compile
     stages = {s["stage"]: s for s in result["stages"]}
     assert len(stages) == 8  # the seven stages of `_profile_stages` and the unattributed rest
     for label, st in stages.items():
