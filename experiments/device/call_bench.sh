@@ -52,6 +52,8 @@ gated() {
   wait
   echo "== gated rows done at $SECONDS s"
   for row in "${keep[@]}"; do name=${row%%|*}; echo "-- $name"; grep -v "^#\|warp" $OUT/levers/$name.log | tail -12; done
+  # the tool returns at most eight files a call (session 15 lost four of twelve): one archive
+  tar czf $OUT/levers.tgz -C $OUT levers && rm -rf $OUT/levers
 }
 case "${1:-steps}" in
   steps)
