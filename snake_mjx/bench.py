@@ -137,7 +137,7 @@ def bench_mjx(floor: str, batch: int, steps: int, solver: str = "CG", gate: Timi
     sim = Simulator(cfg)
     mx = sim.model_for(sim.default_params)
     targets = jnp.asarray(sidewinding_targets(2 * steps, cfg.sim.timestep))
-    state = jax.device_put(jax.vmap(lambda _: sim.init(mx))(jnp.arange(batch)), jax.devices()[0])
+    state = rest_state(sim, mx, batch)
 
     @jax.jit
     def run(state, targets):
@@ -284,6 +284,14 @@ def _repeat_stages(mx, stages, steps: int, scoped: bool = False):
     return jax.jit(lambda c: jax.lax.scan(lambda c, _: (jax.vmap(one)(c), None), c, None, length=steps)[0])
 
 
+def rest_state(sim, mx, batch: int):
+    """A batch of `batch` straight robots at rest on the floor (`Simulator.init`), on the device."""
+    import jax
+    import jax.numpy as jnp
+
+    return jax.device_put(jax.vmap(lambda _: sim.init(mx))(jnp.arange(batch)), jax.devices()[0])
+
+
 def in_contact_state(sim, mx, batch: int):
     """A batch of `batch` robots after 100 scripted sidewinding steps from rest, so that they
     stand and slide in contact (the state that the profiles time their stages on)."""
@@ -293,7 +301,7 @@ def in_contact_state(sim, mx, batch: int):
     from snake_mjx.scripted import sidewinding_targets
 
     targets = jnp.asarray(sidewinding_targets(100, sim.cfg.sim.timestep))
-    state = jax.vmap(lambda _: sim.init(mx))(jnp.arange(batch))
+    state = rest_state(sim, mx, batch)
     return jax.jit(lambda st: jax.lax.scan(
         lambda s, t: (jax.vmap(lambda si: sim.step(mx, si, t))(s), None), st, targets)[0])(state)
 
@@ -357,10 +365,7 @@ def bench_trace(floor: str, batch: int, steps: int, trace_dir: str, solver: str 
     mx = sim.model_for(sim.default_params)
     stages = _profile_stages(sim, mx)
     scopes = {f"snake_stage_{k}": name for k, (name, _) in enumerate(stages)}
-    if in_contact:
-        state = in_contact_state(sim, mx, batch)
-    else:
-        state = jax.device_put(jax.vmap(lambda _: sim.init(mx))(jax.numpy.arange(batch)), jax.devices()[0])
+    state = in_contact_state(sim, mx, batch) if in_contact else rest_state(sim, mx, batch)
     jac_rows0 = _rows_placeholder(sim, mx, state)
     run = _repeat_stages(mx, stages, steps, scoped=True)
     t0 = time.perf_counter()

@@ -133,6 +133,16 @@ def parse_assignment(text: str) -> tuple[str, str, Any]:
     return section, key, value
 
 
+def parse_assignments(texts, into: dict[str, dict[str, Any]] | None = None) -> dict[str, dict[str, Any]]:
+    """`--set` options ('section.key=value' each, `parse_assignment`) added to `into` ({section:
+    {key: value}}, a new one if None), later ones winning; returns it."""
+    into = {} if into is None else into
+    for text in texts:
+        section, key, value = parse_assignment(text)
+        into.setdefault(section, {})[key] = value
+    return into
+
+
 def _toml_value(v) -> str:
     if isinstance(v, bool):
         return "true" if v else "false"

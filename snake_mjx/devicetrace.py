@@ -65,8 +65,8 @@ def _stat(event, key: str):
 def device_ops(xplane_path: str | Path) -> tuple[list[DeviceOp], dict]:
     """The leaf device operations of a trace file (`*.xplane.pb`) and what the trace held ({line:
     events}, the stat keys of one event: so that a trace this cannot read says why). Accelerator
-    planes if the trace has any (their stream lines; the derived 'XLA Ops' line if no stream event
-    names its HLO op), else the host's XLA threads (CPU backend). An event's HLO op is its
+    planes if the trace has any (their stream lines; the derived 'XLA Ops' line if the streams
+    hold no event), else the host's XLA threads (CPU backend). An event's HLO op is its
     `hlo_op` stat, else its name read as a kernel name (XLA names a fusion's kernel after it,
     '.' as '_'), or both (`DeviceOp`)."""
     import jax
@@ -89,10 +89,11 @@ def device_ops(xplane_path: str | Path) -> tuple[list[DeviceOp], dict]:
                     events.append(DeviceOp(str(hlo_op or ""), kernel_op, line.name,
                                            float(ev.start_ns), float(ev.duration_ns)))
             held[f"{plane.name} {line.name}"] = len(events)
-            lines[line.name] = _leaves(events)
+            lines[(plane.name, line.name)] = _leaves(events)
     if on_accelerator:
-        streams = [op for name, ops in lines.items() if name.startswith("Stream") for op in ops]
-        return (streams or lines.get("XLA Ops", [])), held
+        streams = [op for (_, name), ops in lines.items() if name.startswith("Stream") for op in ops]
+        derived = [op for (_, name), ops in lines.items() if name == "XLA Ops" for op in ops]
+        return (streams or derived), held
     return [op for ops in lines.values() for op in ops], held
 
 

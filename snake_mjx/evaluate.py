@@ -24,7 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
-from snake_mjx.configfile import ConfigError, parse_assignment
+from snake_mjx.configfile import ConfigError, parse_assignments
 from snake_mjx.params import ParamsError, load_params, params_to_dict
 
 FIELDS = ("f", "V", "P", "displacement", "W")
@@ -121,10 +121,7 @@ def main(argv=None) -> int:
         p.error("--progress-every must be positive")
     try:
         params = load_params(a.params)
-        overrides: dict = {}
-        for text in a.set:
-            section, key, value = parse_assignment(text)
-            overrides.setdefault(section, {})[key] = value
+        overrides = parse_assignments(a.set)
         model_config(a.floor, overrides)  # bad values fail here, before anything compiles
     except (ParamsError, ConfigError) as e:
         print(f"error: {e}", file=sys.stderr)

@@ -39,7 +39,7 @@ from typing import Callable, Optional
 import numpy as np
 
 from snake_mjx.config import SearchConfig
-from snake_mjx.configfile import ConfigError, apply, differences, dumps, load, parse_assignment
+from snake_mjx.configfile import ConfigError, apply, differences, dumps, load, parse_assignments
 
 # Keys that may change when a run is continued: how long it runs and how it checkpoints.
 RESUMABLE_CHANGES = ("ga.generations", "run.checkpoint_every", "run.keep_checkpoints")
@@ -308,9 +308,7 @@ def resolve(a: argparse.Namespace, out: Optional[Path] = None, check: bool = Tru
     ]:
         if value is not None:
             flags.setdefault(section, {})[key] = value
-    for text in a.set:
-        section, key, value = parse_assignment(text)
-        flags.setdefault(section, {})[key] = value
+    parse_assignments(a.set, flags)
     if "population" in flags.get("ga", {}) and "truncation_rank" not in flags["ga"]:
         # k_t follows the population (half of it) unless it is set explicitly
         flags["ga"]["truncation_rank"] = max(1, flags["ga"]["population"] // 2)
