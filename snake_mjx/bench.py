@@ -60,7 +60,7 @@ def _c_model(floor: str):
 
 def _model_config(floor: str, solver: str, *, iterations: int = 0, max_contact_points: int = 0,
                   slots_per_link: int = 0, ls_iterations: int = 0, cone: str = "",
-                  timestep: float = 0.0, newton_hessian: str = ""):
+                  timestep: float = 0.0, newton_hessian: str = "", solver_loop: str = ""):
     """ModelConfig of one benchmark row: defaults except the levers named (0 or '' keeps the
     default)."""
     from snake_mjx.config import FloorConfig, ModelConfig, SimConfig
@@ -68,7 +68,7 @@ def _model_config(floor: str, solver: str, *, iterations: int = 0, max_contact_p
     floor_kw = {"slots_per_link": slots_per_link} if slots_per_link and floor == "soft" else {}
     sim_kw = {k: v for k, v in {"iterations": iterations, "ls_iterations": ls_iterations,
                                 "cone": cone, "timestep": timestep,
-                                "newton_hessian": newton_hessian}.items() if v}
+                                "newton_hessian": newton_hessian, "solver_loop": solver_loop}.items() if v}
     return ModelConfig(floor=FloorConfig(kind=floor, **floor_kw),
                        sim=SimConfig(solver=solver, max_contact_points=max_contact_points, **sim_kw))
 
@@ -77,7 +77,7 @@ def _levers(cfg) -> dict:
     return {"solver": cfg.sim.solver, "iterations": cfg.sim.iterations,
             "ls_iterations": cfg.sim.ls_iterations, "cone": cfg.sim.cone,
             "timestep": cfg.sim.timestep, "max_contact_points": cfg.sim.max_contact_points,
-            "newton_hessian": cfg.sim.newton_hessian,
+            "newton_hessian": cfg.sim.newton_hessian, "solver_loop": cfg.sim.solver_loop,
             "slots_per_link": cfg.floor.slots_per_link if cfg.floor.kind == "soft" else 0}
 
 
@@ -473,6 +473,8 @@ def main(argv=None) -> None:
     p.add_argument("--cone", default="", help="pyramidal or elliptic ('': config default)")
     p.add_argument("--timestep", type=float, default=0.0, help="physics step in s (0: default)")
     p.add_argument("--newton-hessian", default="", help="dense or arrow ('': config default)")
+    p.add_argument("--solver-loop", default="",
+                   help="while, unrolled_linesearch or unrolled ('': config default)")
     p.add_argument("--slots-per-link", type=int, default=36, help="soft-floor block slots per link")
     p.add_argument("--rollouts", default="", help="populations for full-rollout timing, e.g. 64,256")
     p.add_argument("--duration", type=float, default=30.0, help="rollout length for --rollouts")
@@ -495,7 +497,8 @@ def main(argv=None) -> None:
     print(f"# {info}", flush=True)
     levers = {"iterations": a.iterations, "max_contact_points": a.max_contact_points,
               "slots_per_link": a.slots_per_link, "ls_iterations": a.ls_iterations,
-              "cone": a.cone, "timestep": a.timestep, "newton_hessian": a.newton_hessian}
+              "cone": a.cone, "timestep": a.timestep, "newton_hessian": a.newton_hessian,
+              "solver_loop": a.solver_loop}
     print(f"# levers {levers}")
     print(f"{'engine':9} {'floor':5} {'solver':6} {'batch':>6} {'env-steps/s':>12} {'step ms':>8} "
           f"{'first s':>8} {'peak GB':>8}")

@@ -159,6 +159,9 @@ class FloorConfig:
         return self.surface_height - self.thickness
 
 
+SOLVER_LOOPS = ("while", "unrolled_linesearch", "unrolled")  # SimConfig.solver_loop, newton.solve
+
+
 @dataclasses.dataclass(frozen=True)
 class SimConfig:
     """MuJoCo numerics (the paper used CoppeliaSim + ODE; these are our choices)."""
@@ -182,6 +185,11 @@ class SimConfig:
     # so there both are MJX's own solve; CG and elliptic cones ignore it. Runs saved before
     # session 10 used "dense" and keep it when resumed (configfile.LEGACY_VALUES).
     newton_hessian: str = "arrow"
+    # How the arrow solve's loops are traced (newton.solve): "while" as MJX (a while loop over the
+    # Newton iterations, a scan over each line search's zoom steps); "unrolled_linesearch" and
+    # "unrolled" trace those loops as straight-line masked copies: the same iterates, a loop-free
+    # program for XLA to fuse (a speed lever for the GPU; on the CPU it is slower, docs/benchmarks.md).
+    solver_loop: str = "while"
     # 0 disables MJX's contact cap (every pair's contact is kept). A cap keeps the deepest contacts
     # of a condim group, the ground plane's included: below the number pressing at once it drops
     # support (160: a straight robot at rest sinks 50% deeper at 8.75e3 Pa and into the ground at
@@ -198,6 +206,8 @@ class SimConfig:
             raise ValueError(f"cone must be pyramidal or elliptic, got {self.cone!r}")
         if self.newton_hessian not in ("dense", "arrow"):
             raise ValueError(f"newton_hessian must be dense or arrow, got {self.newton_hessian!r}")
+        if self.solver_loop not in SOLVER_LOOPS:
+            raise ValueError(f"solver_loop must be one of {SOLVER_LOOPS}, got {self.solver_loop!r}")
 
     def uses_arrow(self, has_blocks: bool) -> bool:
         """Whether a step of this floor runs newton.py's arrow solve (Newton, pyramidal, blocks)."""

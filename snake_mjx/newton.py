@@ -26,6 +26,8 @@ This reaches into MJX's private solver module (`mujoco.mjx._src.solver`: `Contex
 
 from __future__ import annotations
 
+import contextlib
+
 import jax
 import jax.numpy as jnp
 import mujoco
@@ -36,6 +38,7 @@ from mujoco.mjx._src import support
 from mujoco.mjx._src.types import DisableBit
 
 from snake_mjx.arrow import ArrowJacobian, ArrowLayout, RowBlocks
+from snake_mjx.config import SOLVER_LOOPS
 from snake_mjx.smooth import smooth_dynamics
 
 
@@ -77,10 +80,43 @@ def _update_gradient(m, d, ctx, arrow: ArrowLayout, rows: RowBlocks):
     return ctx.replace(grad=grad, Mgrad=arrow_hessian_solve(m, d, ctx.active, grad, arrow, rows))
 
 
-def solve(m: mjx.Model, d: mjx.Data, arrow: ArrowLayout, rows: RowBlocks) -> mjx.Data:
+def _masked_loop(cond, body, value, max_iter: int):
+    """`while cond(value) and i < max_iter: value = body(value)` as `max_iter` straight-line copies
+    of `body`, each kept only where the loop would still run. Under `vmap` a while loop (or MJX's
+    scan of `lax.cond`) already runs the body for every member and selects, so the values are the
+    same; what changes is that XLA sees one loop-free program (no loop control or carry copies
+    between iterations, fusion across them), at the price of always running `max_iter` bodies."""
+    go = cond(value)
+    for _ in range(max_iter):
+        nxt = body(value)
+        value = jax.tree.map(lambda new, old: jnp.where(go, new, old), nxt, value)
+        go = go & cond(nxt)
+    return value
+
+
+@contextlib.contextmanager
+def _unrolled_linesearch():
+    """MJX 3.17.0's `_linesearch` with its zoom loop (`_while_loop_scan`) as `_masked_loop`, while
+    a solve is traced. The line search is MJX's private function, reused unchanged but for this
+    loop; the module global is restored on exit."""
+    saved = mjx_solver._while_loop_scan
+    mjx_solver._while_loop_scan = _masked_loop
+    try:
+        yield
+    finally:
+        mjx_solver._while_loop_scan = saved
+
+
+def solve(m: mjx.Model, d: mjx.Data, arrow: ArrowLayout, rows: RowBlocks,
+          loop: str = "while") -> mjx.Data:
     """`mjx._src.solver.solve` for Newton with pyramidal cones, the search direction from
     `arrow_hessian_solve` (MJX 3.17.0's loop, warm start and stopping rule, unchanged), the
-    constraint Jacobian the `rows` of `arrow.constraint_rows` (d's own efc_J is not read)."""
+    constraint Jacobian the `rows` of `arrow.constraint_rows` (d's own efc_J is not read).
+    `loop` (SimConfig.solver_loop): "while" keeps MJX's loops; "unrolled_linesearch" traces each
+    line search's zoom steps, "unrolled" also the Newton iterations, as straight-line masked
+    copies (`_masked_loop`): the same iterates, a loop-free program."""
+    if loop not in SOLVER_LOOPS:
+        raise ValueError(f"loop must be one of {SOLVER_LOOPS}, got {loop!r}")
     Context = mjx_solver.Context
     d_full = d
     d = d.replace(_impl=d._impl.replace(efc_J=ArrowJacobian(rows, arrow)))
@@ -107,10 +143,13 @@ def solve(m: mjx.Model, d: mjx.Data, arrow: ArrowLayout, rows: RowBlocks) -> mjx
     d = d.replace(qacc=qacc)
     ctx = _update_gradient(m, d, Context.create(m, d, grad=False), arrow, rows)
     ctx = ctx.replace(search=-ctx.Mgrad)
-    if m.opt.iterations == 1:
-        ctx = body(ctx)
-    else:
-        ctx = jax.lax.while_loop(cond, body, ctx)
+    with _unrolled_linesearch() if loop != "while" else contextlib.nullcontext():
+        if m.opt.iterations == 1:
+            ctx = body(ctx)
+        elif loop == "unrolled":
+            ctx = _masked_loop(cond, body, ctx, m.opt.iterations)
+        else:
+            ctx = jax.lax.while_loop(cond, body, ctx)
     return d_full.tree_replace({"qfrc_constraint": ctx.qfrc_constraint, "qacc": ctx.qacc,
                                 "_impl.efc_force": ctx.efc_force})
 
@@ -132,13 +171,13 @@ def euler(m: mjx.Model, d: mjx.Data, arrow: ArrowLayout) -> mjx.Data:
     return mjx_forward._advance(m, d, d.act_dot, arrow.assemble(qacc_r, qacc_b))
 
 
-def step(m: mjx.Model, d: mjx.Data, arrow: ArrowLayout) -> mjx.Data:
+def step(m: mjx.Model, d: mjx.Data, arrow: ArrowLayout, loop: str = "while") -> mjx.Data:
     """`mjx.step` (forward dynamics, then semi-implicit Euler) with the constraint rows in the arrow
     split, the arrow Newton solve and the arrow Euler update. The dense efc_J is not formed:
     Data's efc_J is left as it came in (`Simulator.init` zeroes it for the arrow step)."""
     if m.opt.integrator != mujoco.mjtIntegrator.mjINT_EULER:
         raise ValueError("newton.step integrates with Euler only")
     d, rows = smooth_dynamics(m, d, arrow)
-    d = solve(m, d, arrow, rows)
+    d = solve(m, d, arrow, rows, loop)
     d = mjx.sensor_acc(m, d)
     return euler(m, d, arrow)

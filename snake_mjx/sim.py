@@ -85,7 +85,10 @@ class Simulator:
         if self.pool is not None:
             d, pool = self.pool.update(d, pool)
             mx = self.pool.place(mx, pool)
-        d = mjx.step(mx, d) if self.arrow is None else newton.step(mx, d, self.arrow)
+        if self.arrow is None:
+            d = mjx.step(mx, d)
+        else:
+            d = newton.step(mx, d, self.arrow, self.cfg.sim.solver_loop)
         return SimState(d, pool)
 
 

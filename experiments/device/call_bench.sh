@@ -25,6 +25,9 @@
 #   latency:  what bounds the soft step's latency (session 15): the step at 256 beside itself
 #             under XLA's command buffers for while loops, Newton 2 / line search 3, and the device
 #             traces of the soft and hard steps (bench.py --trace), gated side by side.
+#   loops:    the solver's loops traced as straight-line code (session 16, SimConfig.solver_loop):
+#             the soft step at 256 with MJX's loops, with each line search unrolled, with the
+#             Newton iterations unrolled too, and the unrolled step's device trace, gated.
 # Since session 10 the package's default soft step is the arrow solve, so every row and stage
 # that means MJX's own dense Newton says --newton-hessian dense (the stages above ran so).
 # steps and rollouts ran in session 7 (docs/benchmarks.md; rollouts as the same commands inline).
@@ -118,6 +121,17 @@ case "${1:-steps}" in
     )
     gated "${rows[@]}"
     rm -rf $OUT/trace ;;  # the raw traces are large; their tables are in the JSON
+  loops)
+    a="--max-contact-points 256 --newton-hessian arrow"
+    rows=(
+      "soft_b256|$a --batches 256|"
+      "soft_b256_unrolled_ls|$a --solver-loop unrolled_linesearch --batches 256|"
+      "soft_b256_unrolled|$a --solver-loop unrolled --batches 256|"
+      "soft_b64_unrolled|$a --solver-loop unrolled --batches 64|"
+      "soft_trace_b256_unrolled|$a --solver-loop unrolled --trace 256 --trace-dir $OUT/trace --batches ''|"
+    )
+    gated "${rows[@]}"
+    rm -rf $OUT/trace ;;
   target)
     bench ${SOFT_UNTIL:-420} --floors soft --solvers Newton --newton-hessian arrow --max-contact-points 256 \
       --rollouts 256 --duration 30 --c-duration 1 --batches 256,1024 --steps 20 --c-steps 300 \
@@ -127,5 +141,5 @@ case "${1:-steps}" in
     IFS='|' read -r lever_args lever_name <<< "${LEVERS:---timestep 0.004|dt4ms}"
     bench ${LIMIT:-585} --floors soft --solvers Newton --newton-hessian arrow --max-contact-points 256 \
       $lever_args --rollouts 256 --duration 30 --no-c --batches '' --out $OUT/bench_soft_arrow_${lever_name}_rollouts256.json ;;
-  *) echo "usage: call_bench.sh steps|rollouts|profile|caps|levers|latency|target" >&2; exit 2 ;;
+  *) echo "usage: call_bench.sh steps|rollouts|profile|caps|levers|latency|loops|target" >&2; exit 2 ;;
 esac
