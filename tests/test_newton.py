@@ -19,11 +19,11 @@ from snake_mjx.config import ModelConfig, SimConfig
 from snake_mjx.sim import Simulator, SimState
 
 
-def _pressed(condim: int = 3):
+def _pressed(condim: int = 3, **floor):
     """The straight robot at rest on the soft floor (cap 160 keeps the program small), with a
     random velocity on its dofs so that contacts slide and friction rows are active both ways."""
     cfg = ModelConfig(sim=SimConfig(max_contact_points=160, newton_hessian="arrow"))
-    cfg = dataclasses.replace(cfg, floor=dataclasses.replace(cfg.floor, condim=condim))
+    cfg = dataclasses.replace(cfg, floor=dataclasses.replace(cfg.floor, condim=condim, **floor))
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", UserWarning)  # the contact cap's warning
         sim = Simulator(cfg)
@@ -93,8 +93,9 @@ def test_arrow_constraint_rows_equal_mjx(pressed, condim):
     MJX's make_constraint rows: the same efc_D, aref, pos, margin, and efc_J in the arrow split;
     and ArrowJacobian's J @ v and J.T @ f (what MJX's solver functions form during the arrow
     solve) equal the dense efc_J's products for random v and f. Condim 6 adds the contacts'
-    rotational rows (torsional and rolling friction)."""
-    sim, m, d = pressed if condim == 3 else _pressed(condim)
+    rotational rows (torsional and rolling friction); it runs on 12 block slots a link (nv 214,
+    not 574: a smaller program to compile, the same row builders)."""
+    sim, m, d = pressed if condim == 3 else _pressed(condim, slots_per_link=12)
     dense, (ours, rows) = jax.jit(lambda m, d: (mjx.fwd_position(m, d),
                                                 smooth.fwd_position(m, d, sim.arrow)))(m, d)
     jac = dense._impl.efc_J
@@ -189,3 +190,29 @@ def test_arrow_runs_only_where_it_applies():
     assert not SimConfig(newton_hessian="dense").uses_arrow(True)
     with pytest.raises(ValueError, match="newton_hessian"):
         SimConfig(newton_hessian="sparse")
+    with pytest.raises(ValueError, match="solver_loop"):
+        SimConfig(solver_loop="unroll")
+
+
+def test_masked_loop_runs_a_batched_while_loop_exactly():
+    """`newton._masked_loop` (solver_loop = "unrolled") against `lax.while_loop` under `vmap`:
+    members that stop before the first iteration, after some, and at the cap give the same
+    values; and the line-search patch puts MJX's loop back when it is done."""
+    cap = 6
+
+    def cond(c):
+        return (c["i"] < cap) & (c["x"] < c["limit"])
+
+    def body(c):
+        return {**c, "i": c["i"] + 1, "x": 1.5 * c["x"] + jnp.sin(c["x"])}
+
+    start = {"i": jnp.zeros(4, jnp.int32), "x": jnp.ones(4), "limit": jnp.array([0.5, 3.0, 9.0, 1e9])}
+    want = jax.jit(jax.vmap(lambda c: jax.lax.while_loop(cond, body, c)))(start)
+    got = jax.jit(jax.vmap(lambda c: newton._masked_loop(cond, body, c, cap)))(start)
+    np.testing.assert_array_equal(got["i"], want["i"])
+    assert set(np.asarray(want["i"]).tolist()) == {0, 2, 5, cap}  # 0, some, the cap
+    np.testing.assert_array_equal(got["x"], want["x"])
+    original = mjx_solver._while_loop_scan
+    with newton._unrolled_linesearch():
+        assert mjx_solver._while_loop_scan is newton._masked_loop
+    assert mjx_solver._while_loop_scan is original

@@ -17,8 +17,9 @@ DURATION = 1.0
 @pytest.fixture(scope="module")
 def hard_rollout(hard):
     ro = Rollout(hard.sim, objective=ObjectiveConfig(duration=DURATION))
-    ro.single_nofb_jit = jax.jit(lambda p, k: ro.single(p, k, feedback=False))
-    ro.trace_jit = jax.jit(lambda p, k: ro.single(p, k, trace=True))
+    # one compiled single-individual program (open loop, traced) serves every test of one
+    # individual alone: each compile of a 1 s rollout is ~1 min of CI
+    ro.trace_nofb_jit = jax.jit(lambda p, k: ro.single(p, k, feedback=False, trace=True))
     # feedback as a traced switch: one compiled population program serves both conditions
     population = jax.jit(lambda p, k, fb: ro.population(p, k, feedback=fb))
     ro.population_jit = lambda p, k: population(p, k, jnp.asarray(True))
@@ -38,7 +39,7 @@ def test_individual_alone_equals_inside_batch_and_is_deterministic(hard_rollout)
     params = random_params(jax.random.PRNGKey(1), 8).at[3].set(load_params("hard"))
     keys = jax.random.split(jax.random.PRNGKey(2), 8)
     batch = hard_rollout.population_nofb_jit(params, keys)
-    alone = hard_rollout.single_nofb_jit(params[3], keys[3])
+    alone, _ = hard_rollout.trace_nofb_jit(params[3], keys[3])
     assert np.isfinite(batch.f).all() and not batch.diverged.any()
     assert float(alone.f) == pytest.approx(float(batch.f[3]), rel=1e-4)
     assert float(alone.V) == pytest.approx(float(batch.V[3]), rel=1e-4)
@@ -74,7 +75,9 @@ def test_population_in_segments_equals_one_call(hard_rollout):
 
 
 def test_work_and_speed_match_numpy_recomputation_from_traces(hard_rollout):
-    score, tr = hard_rollout.trace_jit(jnp.asarray(load_params("hard")), jax.random.PRNGKey(0))
+    """W, P, V and f against numpy from the recorded torque and COM traces (Eqs. 7-8); the
+    open-loop program, which the traces do not depend on."""
+    score, tr = hard_rollout.trace_nofb_jit(jnp.asarray(load_params("hard")), jax.random.PRNGKey(0))
     obj, dt = hard_rollout.objective, hard_rollout.dt
     tau = np.asarray(tr.torque, np.float64)
     W = np.sum(np.abs(obj.supply_voltage * obj.current_per_torque * tau)) * dt  # Eqs. 7-8
@@ -97,11 +100,12 @@ def test_hard_floor_cpg_rollout_matches_plain_mujoco(hard, hard_rollout):
     Known gap (issue 3 stays open): at 2 s the two separate, 0.17 m apart on a 0.57 m path; the
     torque-saturated gait on a rigid plane amplifies float32-vs-float64 differences.
     """
-    ro2 = Rollout(hard.sim, objective=ObjectiveConfig(duration=1.0))
+    ro = hard_rollout
+    assert ro.objective.duration == 1.0
     params, key = jnp.asarray(load_params("hard")), jax.random.PRNGKey(0)
-    score, tr = jax.jit(lambda p, k: ro2.single(p, k, feedback=False, trace=True))(params, key)
+    score, tr = ro.trace_nofb_jit(params, key)
     com_c, tau_c, com0_c = cpg_rollout_c(hard.cfg, hard.sim.mj_model, hard.sim.layout, params, key,
-                                         CPGConfig(), ro2.n_settle, ro2.n_steps, feedback=False)
+                                         CPGConfig(), ro.n_settle, ro.n_steps, feedback=False)
     com = np.asarray(tr.com)
     path = np.linalg.norm(np.diff(com_c[:, :2], axis=0), axis=1).sum()
     assert path > 0.05
@@ -124,10 +128,12 @@ def test_plain_mujoco_reset_is_an_error_not_a_restart(hard):
 
 
 def test_feedback_off_ignores_sensor_weights(hard_rollout):
+    """Two individuals that differ only in their sensor weights, in the batch of 8 that the tests
+    above compiled (six random ones beside them)."""
     base = jnp.asarray(load_params("soft"))
     other = base.at[6:].set(jnp.array([0.2, -0.2, 0.15, -0.1]))
-    params = jnp.stack([base, other])
-    keys = jnp.stack([jax.random.PRNGKey(0)] * 2)
+    params = random_params(jax.random.PRNGKey(3), 8).at[0].set(base).at[1].set(other)
+    keys = jnp.stack([jax.random.PRNGKey(0)] * 8)
     off = hard_rollout.population_nofb_jit(params, keys)
     np.testing.assert_array_equal(np.asarray(off.f[0]), np.asarray(off.f[1]))
     on = hard_rollout.population_jit(params, keys)

@@ -127,7 +127,6 @@ case "${1:-steps}" in
       "soft_b256|$a --batches 256|"
       "soft_b256_unrolled_ls|$a --solver-loop unrolled_linesearch --batches 256|"
       "soft_b256_unrolled|$a --solver-loop unrolled --batches 256|"
-      "soft_b64_unrolled|$a --solver-loop unrolled --batches 64|"
       "soft_trace_b256_unrolled|$a --solver-loop unrolled --trace 256 --trace-dir $OUT/trace --batches ''|"
     )
     gated "${rows[@]}"
