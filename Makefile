@@ -23,9 +23,10 @@ render-deps:
 	  echo "warning: no OSMesa/EGL found; rendering needs 'apt-get install libosmesa6'"
 
 # Two workers (the CI machine has 2 cores); a test file stays on one worker so that its
-# compiled-once fixtures are compiled once. pytest's exit code 5 (no tests) fails the target.
+# compiled-once fixtures are compiled once, and files go out longest first (tests/conftest.py).
+# pytest's exit code 5 (no tests) fails the target.
 test: install
-	$(PY) -m pytest -q -n 2 --dist loadfile --durations=12 tests
+	$(PY) -m pytest -q -n 2 --dist loadfile --no-loadscope-reorder --durations=12 tests
 
 bench: install
 	$(PY) -m snake_mjx.bench --out bench.json

@@ -85,10 +85,18 @@ def reference_motion(motion_targets):
 
 
 # The longest files first: `make test` runs two xdist workers that take whole files (loadfile) in
-# collection order, so a long file collected last (test_sweep.py, ~10 min of work, is last
-# alphabetically) can leave one worker idle at the end. The order inside a file is kept.
-LONGEST_FIRST = ("test_floor.py", "test_sweep.py", "test_search.py", "test_rollout.py",
-                 "test_sharding.py", "test_rolling.py", "test_evaluate.py", "test_render.py")
+# collection order (`--no-loadscope-reorder`: xdist would otherwise queue files by their number of
+# tests, and test_sharding.py, 2 tests and ~3 min, ran last), so a long file collected last cannot
+# leave one worker idle at the end. Seconds of a fresh-clone CI run (session 16) in the comments;
+# the order inside a file is kept.
+LONGEST_FIRST = ("test_sweep.py",  # ~440
+                 "test_newton.py",  # ~300
+                 "test_floor.py",  # ~290
+                 "test_sharding.py",  # ~170
+                 "test_search.py",  # ~165
+                 "test_rollout.py",  # ~160
+                 "test_evaluate.py", "test_render.py", "test_sensors.py", "test_model.py",
+                 "test_rolling.py", "test_devicetrace.py")
 
 
 def pytest_collection_modifyitems(items):
