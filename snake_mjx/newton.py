@@ -19,9 +19,9 @@ against `mjx.step`). The dofs' split and the constraint Jacobian in it (never th
 its robot columns and one block entry per row) are `snake_mjx.arrow`'s.
 
 This reaches into MJX's private solver module (`mujoco.mjx._src.solver`: `Context`,
-`_linesearch`, `_update_constraint`), which is why mujoco and mujoco-mjx are pinned (3.17.0);
-`step` mirrors `mjx.forward` + `mjx.euler` of that version, its smooth part from
-`snake_mjx.smooth`.
+`_linesearch`, `_update_constraint`, and `_while_loop_scan`, swapped while an unrolled solve is
+traced), which is why mujoco and mujoco-mjx are pinned (3.17.0); `step` mirrors `mjx.forward`
++ `mjx.euler` of that version, its smooth part from `snake_mjx.smooth`.
 """
 
 from __future__ import annotations

@@ -216,3 +216,22 @@ def test_masked_loop_runs_a_batched_while_loop_exactly():
     with newton._unrolled_linesearch():
         assert mjx_solver._while_loop_scan is newton._masked_loop
     assert mjx_solver._while_loop_scan is original
+
+
+def test_unrolled_solver_loops_give_the_same_solve(pressed):
+    """`solver_loop = "unrolled"` (both of MJX's loops as straight-line masked copies; the line
+    search's alone, "unrolled_linesearch", is the same patch) against MJX's loops, on one pressed
+    state: the same iterates, so the same qacc and constraint forces to float round-off (the
+    programs fuse differently)."""
+    sim, m, d = pressed
+    d, rows = jax.jit(lambda m, d: smooth.smooth_dynamics(m, d, sim.arrow))(m, d)
+    loops = ("while", "unrolled")
+    solves = jax.jit(lambda m, d, rows: [newton.solve(m, d, sim.arrow, rows, loop) for loop in loops])(m, d, rows)
+    want = solves[0]
+    assert np.abs(np.asarray(want.qfrc_constraint)).max() > 1.0  # the floor pushes
+    for loop, got in zip(loops[1:], solves[1:]):
+        np.testing.assert_allclose(got.qacc, want.qacc, atol=1e-5 * float(jnp.abs(want.qacc).max()), err_msg=loop)
+        np.testing.assert_allclose(got.qfrc_constraint, want.qfrc_constraint,
+                                   atol=1e-5 * float(jnp.abs(want.qfrc_constraint).max()), err_msg=loop)
+    with pytest.raises(ValueError, match="loop"):
+        newton.solve(m, d, sim.arrow, rows, "for")
