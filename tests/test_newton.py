@@ -225,13 +225,11 @@ def test_unrolled_solver_loops_give_the_same_solve(pressed):
     programs fuse differently)."""
     sim, m, d = pressed
     d, rows = jax.jit(lambda m, d: smooth.smooth_dynamics(m, d, sim.arrow))(m, d)
-    loops = ("while", "unrolled")
-    solves = jax.jit(lambda m, d, rows: [newton.solve(m, d, sim.arrow, rows, loop) for loop in loops])(m, d, rows)
-    want = solves[0]
+    want, got = jax.jit(lambda m, d, rows: [newton.solve(m, d, sim.arrow, rows, loop)
+                                            for loop in ("while", "unrolled")])(m, d, rows)
     assert np.abs(np.asarray(want.qfrc_constraint)).max() > 1.0  # the floor pushes
-    for loop, got in zip(loops[1:], solves[1:]):
-        np.testing.assert_allclose(got.qacc, want.qacc, atol=1e-5 * float(jnp.abs(want.qacc).max()), err_msg=loop)
-        np.testing.assert_allclose(got.qfrc_constraint, want.qfrc_constraint,
-                                   atol=1e-5 * float(jnp.abs(want.qfrc_constraint).max()), err_msg=loop)
+    np.testing.assert_allclose(got.qacc, want.qacc, atol=1e-5 * float(jnp.abs(want.qacc).max()))
+    np.testing.assert_allclose(got.qfrc_constraint, want.qfrc_constraint,
+                               atol=1e-5 * float(jnp.abs(want.qfrc_constraint).max()))
     with pytest.raises(ValueError, match="loop"):
         newton.solve(m, d, sim.arrow, rows, "for")
