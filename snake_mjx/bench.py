@@ -58,27 +58,46 @@ def _c_model(floor: str):
     return cfg, m, lay
 
 
-def _model_config(floor: str, solver: str, *, iterations: int = 0, max_contact_points: int = 0,
-                  slots_per_link: int = 0, ls_iterations: int = 0, cone: str = "",
-                  timestep: float = 0.0, newton_hessian: str = "", solver_loop: str = ""):
-    """ModelConfig of one benchmark row: defaults except the levers named (0 or '' keeps the
-    default)."""
+# The levers a benchmark row may change, one table for bench's flags, the row's ModelConfig and
+# its JSON: (name, ModelConfig section, type, what it is). The flag is `--name-with-dashes`; 0 or
+# '' keeps the config's default.
+LEVERS = (
+    ("max_contact_points", "sim", int, "MJX contact cap; the config's 0 is no cap"),
+    ("iterations", "sim", int, "solver iterations"),
+    ("ls_iterations", "sim", int, "line-search iterations"),
+    ("cone", "sim", str, "pyramidal or elliptic"),
+    ("timestep", "sim", float, "physics step in s"),
+    ("newton_hessian", "sim", str, "dense or arrow"),
+    ("solver_loop", "sim", str, "while, unrolled_linesearch or unrolled"),
+    ("slots_per_link", "floor", int, "soft-floor block slots per link (soft floor only)"),
+)
+
+
+def _model_config(floor: str, solver: str, **levers):
+    """ModelConfig of one benchmark row: defaults except the levers named (LEVERS; 0 or '' keeps
+    the default)."""
     from snake_mjx.config import FloorConfig, ModelConfig, SimConfig
 
-    floor_kw = {"slots_per_link": slots_per_link} if slots_per_link and floor == "soft" else {}
-    sim_kw = {k: v for k, v in {"iterations": iterations, "ls_iterations": ls_iterations,
-                                "cone": cone, "timestep": timestep,
-                                "newton_hessian": newton_hessian, "solver_loop": solver_loop}.items() if v}
-    return ModelConfig(floor=FloorConfig(kind=floor, **floor_kw),
-                       sim=SimConfig(solver=solver, max_contact_points=max_contact_points, **sim_kw))
+    unknown = set(levers) - {name for name, *_ in LEVERS}
+    if unknown:
+        raise TypeError(f"unknown levers {sorted(unknown)}; bench.LEVERS lists them")
+    sections = {"sim": {}, "floor": {}}
+    for name, section, _, _ in LEVERS:
+        if levers.get(name) and (section != "floor" or floor == "soft"):
+            sections[section][name] = levers[name]
+    return ModelConfig(floor=FloorConfig(kind=floor, **sections["floor"]),
+                       sim=SimConfig(solver=solver, **sections["sim"]))
 
 
 def _levers(cfg) -> dict:
-    return {"solver": cfg.sim.solver, "iterations": cfg.sim.iterations,
-            "ls_iterations": cfg.sim.ls_iterations, "cone": cfg.sim.cone,
-            "timestep": cfg.sim.timestep, "max_contact_points": cfg.sim.max_contact_points,
-            "newton_hessian": cfg.sim.newton_hessian, "solver_loop": cfg.sim.solver_loop,
-            "slots_per_link": cfg.floor.slots_per_link if cfg.floor.kind == "soft" else 0}
+    """The row's levers as they ran (the config's values, defaults included), for its JSON."""
+    sections = {"sim": cfg.sim, "floor": cfg.floor}
+    row = {"solver": cfg.sim.solver}
+    for name, section, _, _ in LEVERS:
+        row[name] = getattr(sections[section], name)
+    if cfg.floor.kind != "soft":
+        row["slots_per_link"] = 0
+    return row
 
 
 class TimingGate:
@@ -467,15 +486,9 @@ def main(argv=None) -> None:
     p.add_argument("--c-steps", type=int, default=2000, help="steps per C process")
     p.add_argument("--processes", type=int, default=os.cpu_count())
     p.add_argument("--no-c", action="store_true")
-    p.add_argument("--max-contact-points", type=int, default=0, help="MJX contact cap (0: none)")
-    p.add_argument("--iterations", type=int, default=0, help="solver iterations (0: config default)")
-    p.add_argument("--ls-iterations", type=int, default=0, help="line-search iterations (0: default)")
-    p.add_argument("--cone", default="", help="pyramidal or elliptic ('': config default)")
-    p.add_argument("--timestep", type=float, default=0.0, help="physics step in s (0: default)")
-    p.add_argument("--newton-hessian", default="", help="dense or arrow ('': config default)")
-    p.add_argument("--solver-loop", default="",
-                   help="while, unrolled_linesearch or unrolled ('': config default)")
-    p.add_argument("--slots-per-link", type=int, default=36, help="soft-floor block slots per link")
+    for name, _, kind, what in LEVERS:
+        p.add_argument("--" + name.replace("_", "-"), type=kind, default=kind(),
+                       help=f"{what} ({kind()!r}: config default)")
     p.add_argument("--rollouts", default="", help="populations for full-rollout timing, e.g. 64,256")
     p.add_argument("--duration", type=float, default=30.0, help="rollout length for --rollouts")
     p.add_argument("--c-duration", type=float, default=2.0, help="C rollout length (scaled to 30 s)")
@@ -495,10 +508,7 @@ def main(argv=None) -> None:
             "cpus": os.cpu_count(), **_device_info()}
     results = []
     print(f"# {info}", flush=True)
-    levers = {"iterations": a.iterations, "max_contact_points": a.max_contact_points,
-              "slots_per_link": a.slots_per_link, "ls_iterations": a.ls_iterations,
-              "cone": a.cone, "timestep": a.timestep, "newton_hessian": a.newton_hessian,
-              "solver_loop": a.solver_loop}
+    levers = {name: getattr(a, name) for name, *_ in LEVERS}
     print(f"# levers {levers}")
     print(f"{'engine':9} {'floor':5} {'solver':6} {'batch':>6} {'env-steps/s':>12} {'step ms':>8} "
           f"{'first s':>8} {'peak GB':>8}")
