@@ -73,6 +73,12 @@ LEVERS = (
 )
 
 
+def _applies(section: str, floor: str) -> bool:
+    """Whether a lever of this ModelConfig section changes a row on this floor: the floor's
+    levers (its blocks) exist on the soft floor only."""
+    return section != "floor" or floor == "soft"
+
+
 def _model_config(floor: str, solver: str, **levers):
     """ModelConfig of one benchmark row: defaults except the levers named (LEVERS; 0 or '' keeps
     the default)."""
@@ -83,20 +89,18 @@ def _model_config(floor: str, solver: str, **levers):
         raise TypeError(f"unknown levers {sorted(unknown)}; bench.LEVERS lists them")
     sections = {"sim": {}, "floor": {}}
     for name, section, _, _ in LEVERS:
-        if levers.get(name) and (section != "floor" or floor == "soft"):
+        if levers.get(name) and _applies(section, floor):
             sections[section][name] = levers[name]
     return ModelConfig(floor=FloorConfig(kind=floor, **sections["floor"]),
                        sim=SimConfig(solver=solver, **sections["sim"]))
 
 
 def _levers(cfg) -> dict:
-    """The row's levers as they ran (the config's values, defaults included), for its JSON."""
-    sections = {"sim": cfg.sim, "floor": cfg.floor}
+    """The row's levers as they ran (the config's values, defaults included; 0 for a floor lever
+    on the hard floor, which has no blocks), for its JSON."""
     row = {"solver": cfg.sim.solver}
     for name, section, _, _ in LEVERS:
-        row[name] = getattr(sections[section], name)
-    if cfg.floor.kind != "soft":
-        row["slots_per_link"] = 0
+        row[name] = getattr(getattr(cfg, section), name) if _applies(section, cfg.floor.kind) else 0
     return row
 
 

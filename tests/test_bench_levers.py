@@ -12,7 +12,7 @@ from snake_mjx.config import ModelConfig
 def test_every_lever_is_a_field_of_its_config_section():
     cfg = ModelConfig()
     for name, section, kind, _ in bench.LEVERS:
-        fields = {f.name: f for f in dataclasses.fields(getattr(cfg, section))}
+        fields = {f.name for f in dataclasses.fields(getattr(cfg, section))}
         assert name in fields, f"{name} is not a field of ModelConfig.{section}"
         assert isinstance(getattr(getattr(cfg, section), name), kind)
 
