@@ -28,6 +28,8 @@
 #   loops:    the solver's loops traced as straight-line code (session 16, SimConfig.solver_loop):
 #             the soft step at 256 with MJX's loops, with each line search unrolled, with the
 #             Newton iterations unrolled too, and the unrolled step's device trace, gated.
+#   open:     target on an H100, loops on any other card (below; session 18), so that one
+#             call asked for without a kind answers what that card can answer.
 # Since session 10 the package's default soft step is the arrow solve, so every row and stage
 # that means MJX's own dense Newton says --newton-hessian dense (the stages above ran so).
 # steps and rollouts ran in session 7 (docs/benchmarks.md; rollouts as the same commands inline).
@@ -58,7 +60,15 @@ gated() {
   # the tool returns at most eight files a call (session 15 lost four of twelve): one archive
   tar czf $OUT/levers.tgz -C $OUT levers && rm -rf $OUT/levers
 }
-case "${1:-steps}" in
+# open: issue 3's two open questions, one call, chosen by the card the call got (session 18): the
+# target stage on an H100 (the card the target names, never measured there), the loops stage on
+# any other card (its rows compare with each other, so any card answers it)
+stage=${1:-steps}
+if [ "$stage" = open ]; then
+  if nvidia-smi --query-gpu=name --format=csv,noheader | grep -q H100; then stage=target; else stage=loops; fi
+  echo "== open: the $stage stage"
+fi
+case "$stage" in
   steps)
     bench ${SOFT_UNTIL:-330} --floors soft --solvers Newton --newton-hessian dense --max-contact-points 160 \
       --batches 1024,8192 --steps 5 --c-steps 300 --out $OUT/bench_soft_steps.json
@@ -140,5 +150,5 @@ case "${1:-steps}" in
     IFS='|' read -r lever_args lever_name <<< "${LEVERS:---timestep 0.004|dt4ms}"
     bench ${LIMIT:-585} --floors soft --solvers Newton --newton-hessian arrow --max-contact-points 256 \
       $lever_args --rollouts 256 --duration 30 --no-c --batches '' --out $OUT/bench_soft_arrow_${lever_name}_rollouts256.json ;;
-  *) echo "usage: call_bench.sh steps|rollouts|profile|caps|levers|latency|loops|target" >&2; exit 2 ;;
+  *) echo "usage: call_bench.sh steps|rollouts|profile|caps|levers|latency|loops|target|open" >&2; exit 2 ;;
 esac
