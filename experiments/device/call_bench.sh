@@ -65,7 +65,7 @@ gated() {
 # any other card (its rows compare with each other, so any card answers it)
 stage=${1:-steps}
 if [ "$stage" = open ]; then
-  if nvidia-smi --query-gpu=name --format=csv,noheader | grep -q H100; then stage=target; else stage=loops; fi
+  if grep -q H100 <<< "$CARD"; then stage=target; else stage=loops; fi
   echo "== open: the $stage stage"
 fi
 case "$stage" in
