@@ -14,6 +14,7 @@ import snake_mjx  # noqa: F401
 
 import argparse
 import json
+import math
 import sys
 import time
 from pathlib import Path
@@ -52,6 +53,13 @@ LEVERS = {
     "arrow Newton + cap 256 + Newton 2 + line search 3 + dt 4 ms": {
         "sim": {"newton_hessian": "arrow", "max_contact_points": 256, "iterations": 2,
                 "ls_iterations": 3, "timestep": 0.004}},
+    # session 19: the next timestep, which would halve a generation again (docs/benchmarks.md)
+    "arrow Newton + cap 256 + dt 8 ms": {"sim": {"newton_hessian": "arrow", "max_contact_points": 256,
+                                                "timestep": 0.008}},
+    "arrow Newton + cap 256 + dt 12 ms": {"sim": {"newton_hessian": "arrow", "max_contact_points": 256,
+                                                 "timestep": 0.012}},
+    "arrow Newton + cap 256 + dt 16 ms": {"sim": {"newton_hessian": "arrow", "max_contact_points": 256,
+                                                 "timestep": 0.016}},
 }
 STEPS = 1000  # 2 s at dt = 2 ms
 
@@ -70,7 +78,7 @@ def compare(cfg: ModelConfig, targets, com_ref, tac_ref, base_dt: float) -> dict
     targets, com_ref, tac_ref = targets[k - 1::k], com_ref[k - 1::k], tac_ref[k - 1::k]
     sim = Simulator(cfg)
     mx = sim.model_for(sim.default_params)
-    runner = ChunkRunner(sim, 100)  # divides the 500 steps of dt = 4 ms too
+    runner = ChunkRunner(sim, math.gcd(len(targets), 100))  # 500 steps at dt = 4 ms, 250 at 8, 166 at 12
     t0 = time.perf_counter()
     state, tr = runner.run(mx, sim.init(mx), targets)
     seconds = time.perf_counter() - t0

@@ -20,8 +20,8 @@
 #   target:   issue 3's two targets with the arrow solve on one host (session 14 measured the
 #             arrow step on an H200 but only against session 7's pool on another host): the C
 #             pools, then 256 soft rollouts of the full T = 30 s, then the step at 256 and 1024
-#             (until SOFT_UNTIL s); then the same 256 rollouts at dt = 4 ms (until LIMIT s; LEVERS
-#             names other levers for that stage).
+#             (until SOFT_UNTIL s); then the same 256 rollouts at dt = 8 ms (until LIMIT s; LEVERS
+#             names other levers for that stage; session 15 ran it at dt = 4 ms).
 #   latency:  what bounds the soft step's latency (session 15): the step at 256 beside itself
 #             under XLA's command buffers for while loops, Newton 2 / line search 3, and the device
 #             traces of the soft and hard steps (bench.py --trace), gated side by side.
@@ -145,9 +145,11 @@ case "$stage" in
     bench ${SOFT_UNTIL:-420} --floors soft --solvers Newton --newton-hessian arrow --max-contact-points 256 \
       --rollouts 256 --duration 30 --c-duration 1 --batches 256,1024 --steps 20 --c-steps 300 \
       --out $OUT/bench_soft_arrow_target.json
-    # LEVERS: the second stage's levers and the name of its JSON (session 15 added Newton 2 /
-    # line search 3 to dt 4 ms: "--timestep 0.004 --iterations 2 --ls-iterations 3|dt4ms_newton2_ls3")
-    IFS='|' read -r lever_args lever_name <<< "${LEVERS:---timestep 0.004|dt4ms}"
+    # LEVERS: the second stage's levers and the name of its JSON. Session 15 ran dt 4 ms (and
+    # Newton 2 / line search 3 with it: "--timestep 0.004 --iterations 2 --ls-iterations 3|
+    # dt4ms_newton2_ls3"); since session 19 the default is dt 8 ms, the largest step that passes
+    # the fidelity check and keeps a found gait's power (docs/benchmarks.md), never run on a GPU
+    IFS='|' read -r lever_args lever_name <<< "${LEVERS:---timestep 0.008|dt8ms}"
     bench ${LIMIT:-585} --floors soft --solvers Newton --newton-hessian arrow --max-contact-points 256 \
       $lever_args --rollouts 256 --duration 30 --no-c --batches '' --out $OUT/bench_soft_arrow_${lever_name}_rollouts256.json ;;
   *) echo "usage: call_bench.sh steps|rollouts|profile|caps|levers|latency|loops|target|open" >&2; exit 2 ;;
