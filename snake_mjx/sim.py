@@ -28,6 +28,11 @@ class SimState(NamedTuple):
     pool: Optional[PoolState]  # None on the hard floor
 
 
+# The largest timestep that passed the soft floor's fidelity check (experiments/lever_fidelity.py)
+# and kept a found gait's power at T = 30 s (docs/benchmarks.md, session 19); 12 ms failed both.
+MAX_SOFT_TIMESTEP = 0.008
+
+
 class Simulator:
     """Static simulation context for one ModelConfig."""
 
@@ -39,6 +44,12 @@ class Simulator:
                 "robot loses support (at rest: 201 at E = 8.75e3 Pa, 371 at 1e3; a cap of 160 sinks "
                 "it 50% deeper at 8.75e3 and into the ground at 1e3, 256 sinks it 7% deeper at 1e3, "
                 "384 matches both; experiments/results/cap_static.json). 0 keeps every contact.", UserWarning, stacklevel=2)
+        if cfg.floor.kind == "soft" and cfg.sim.timestep > MAX_SOFT_TIMESTEP + 1e-12:
+            warnings.warn(
+                f"timestep = {cfg.sim.timestep} s on the soft floor: above {MAX_SOFT_TIMESTEP} s the "
+                "block contacts leave plain MuJoCo's path at 2 ms (2 s of sidewinding: the COM off "
+                "by 5% of its path at 8 ms, 24% at 12 ms, 81% at 16 ms; "
+                "experiments/results/lever_fidelity.json).", UserWarning, stacklevel=2)
         self.cfg = cfg
         self.mj_model, self.layout = build_model(cfg)
         self.mx = mjx.put_model(self.mj_model, impl="jax")

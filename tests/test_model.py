@@ -101,3 +101,18 @@ def test_a_contact_cap_on_the_soft_floor_warns():
         warnings.simplefilter("error")
         Simulator(ModelConfig(floor=FloorConfig(kind="hard"), sim=SimConfig(max_contact_points=160)))
         Simulator(ModelConfig())
+
+
+def test_a_timestep_past_the_soft_floors_checked_range_warns():
+    """12 ms on the soft floor took the COM 24% of its path off plain MuJoCo's in 2 s
+    (experiments/lever_fidelity.py), 8 ms 5%: a step above 8 ms says so, 8 ms does not."""
+    import warnings
+
+    from snake_mjx.config import ModelConfig, SimConfig
+    from snake_mjx.sim import Simulator
+
+    with pytest.warns(UserWarning, match="timestep = 0.012 s on the soft floor"):
+        Simulator(ModelConfig(sim=SimConfig(timestep=0.012)))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        Simulator(ModelConfig(sim=SimConfig(timestep=0.008)))
