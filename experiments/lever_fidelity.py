@@ -53,7 +53,8 @@ LEVERS = {
     "arrow Newton + cap 256 + Newton 2 + line search 3 + dt 4 ms": {
         "sim": {"newton_hessian": "arrow", "max_contact_points": 256, "iterations": 2,
                 "ls_iterations": 3, "timestep": 0.004}},
-    # session 19: the next timestep, which would halve a generation again (docs/benchmarks.md)
+    # session 19: the next timesteps (8 ms would halve a generation again; 12 and 16 ms find where
+    # the lever ends; docs/benchmarks.md)
     "arrow Newton + cap 256 + dt 8 ms": {"sim": {"newton_hessian": "arrow", "max_contact_points": 256,
                                                 "timestep": 0.008}},
     "arrow Newton + cap 256 + dt 12 ms": {"sim": {"newton_hessian": "arrow", "max_contact_points": 256,

@@ -29,7 +29,7 @@ class SimState(NamedTuple):
 
 
 # The largest timestep that passed the soft floor's fidelity check (experiments/lever_fidelity.py)
-# and kept a found gait's power at T = 30 s (docs/benchmarks.md, session 19); 12 ms failed both.
+# and kept a found gait's power at T = 30 s (docs/benchmarks.md, session 19); 12 ms failed the check.
 MAX_SOFT_TIMESTEP = 0.008
 
 
@@ -47,9 +47,9 @@ class Simulator:
         if cfg.floor.kind == "soft" and cfg.sim.timestep > MAX_SOFT_TIMESTEP + 1e-12:
             warnings.warn(
                 f"timestep = {cfg.sim.timestep} s on the soft floor: above {MAX_SOFT_TIMESTEP} s the "
-                "block contacts leave plain MuJoCo's path at 2 ms (2 s of sidewinding: the COM off "
-                "by 5% of its path at 8 ms, 24% at 12 ms, 81% at 16 ms; "
-                "experiments/results/lever_fidelity.json).", UserWarning, stacklevel=2)
+                "block contacts fail the fidelity check against plain MuJoCo at 2 ms (in 2 s of "
+                "sidewinding the COM leaves its path by 5% of the length at 8 ms, 24% at 12 ms, 81% "
+                "at 16 ms; experiments/results/lever_fidelity.json).", UserWarning, stacklevel=2)
         self.cfg = cfg
         self.mj_model, self.layout = build_model(cfg)
         self.mx = mjx.put_model(self.mj_model, impl="jax")
