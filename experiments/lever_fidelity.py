@@ -55,12 +55,9 @@ LEVERS = {
                 "ls_iterations": 3, "timestep": 0.004}},
     # session 19: the next timesteps (8 ms would halve a generation again; 12 and 16 ms find where
     # the lever ends; docs/benchmarks.md)
-    "arrow Newton + cap 256 + dt 8 ms": {"sim": {"newton_hessian": "arrow", "max_contact_points": 256,
-                                                "timestep": 0.008}},
-    "arrow Newton + cap 256 + dt 12 ms": {"sim": {"newton_hessian": "arrow", "max_contact_points": 256,
-                                                 "timestep": 0.012}},
-    "arrow Newton + cap 256 + dt 16 ms": {"sim": {"newton_hessian": "arrow", "max_contact_points": 256,
-                                                 "timestep": 0.016}},
+    **{f"arrow Newton + cap 256 + dt {ms} ms": {
+        "sim": {"newton_hessian": "arrow", "max_contact_points": 256, "timestep": ms / 1000}}
+       for ms in (8, 12, 16)},
 }
 STEPS = 1000  # 2 s at dt = 2 ms
 
