@@ -69,6 +69,7 @@ LEVERS = (
     ("timestep", "sim", float, "physics step in s"),
     ("newton_hessian", "sim", str, "dense or arrow"),
     ("solver_loop", "sim", str, "while, unrolled_linesearch or unrolled"),
+    ("line_search", "sim", str, "zoom or exact"),
     ("slots_per_link", "floor", int, "soft-floor block slots per link (soft floor only)"),
 )
 
@@ -257,7 +258,8 @@ def _profile_stages(sim, mx):
         return m, SimState(mjx.transmission(m, d), s.pool), rows
 
     def arrow_solve(m, s, rows):
-        return m, SimState(newton.solve(m, s.data, sim.arrow, rows), s.pool), rows
+        return m, SimState(newton.solve(m, s.data, sim.arrow, rows, sim.cfg.sim.solver_loop,
+                                        sim.cfg.sim.line_search), s.pool), rows
 
     dense = sim.arrow is None
     return [

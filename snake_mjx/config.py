@@ -160,6 +160,7 @@ class FloorConfig:
 
 
 SOLVER_LOOPS = ("while", "unrolled_linesearch", "unrolled")  # SimConfig.solver_loop, newton.solve
+LINE_SEARCHES = ("zoom", "exact")  # SimConfig.line_search: MJX's zoom, or linesearch.exact_linesearch
 
 
 @dataclasses.dataclass(frozen=True)
@@ -190,6 +191,10 @@ class SimConfig:
     # "unrolled" trace those loops as straight-line masked copies: the same iterates, a loop-free
     # program for XLA to fuse (a speed lever for the GPU; on the CPU it is slower, docs/benchmarks.md).
     solver_loop: str = "while"
+    # The arrow solve's line search (newton.solve): "zoom" is MJX's (up to ls_iterations zoom steps
+    # in a scan, 75% of the soft step's solver thunks on the CPU); "exact" finds the line's
+    # minimum in one sort of the rows' breakpoints, loop-free (snake_mjx/linesearch.py).
+    line_search: str = "zoom"
     # 0 disables MJX's contact cap (every pair's contact is kept). A cap keeps the deepest contacts
     # of a condim group, the ground plane's included: below the number pressing at once it drops
     # support (160: a straight robot at rest sinks 50% deeper at 8.75e3 Pa and into the ground at
@@ -208,6 +213,8 @@ class SimConfig:
             raise ValueError(f"newton_hessian must be dense or arrow, got {self.newton_hessian!r}")
         if self.solver_loop not in SOLVER_LOOPS:
             raise ValueError(f"solver_loop must be one of {SOLVER_LOOPS}, got {self.solver_loop!r}")
+        if self.line_search not in LINE_SEARCHES:
+            raise ValueError(f"line_search must be one of {LINE_SEARCHES}, got {self.line_search!r}")
 
     def uses_arrow(self, has_blocks: bool) -> bool:
         """Whether a step of this floor runs newton.py's arrow solve (Newton, pyramidal, blocks)."""

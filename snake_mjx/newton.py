@@ -38,7 +38,8 @@ from mujoco.mjx._src import support
 from mujoco.mjx._src.types import DisableBit
 
 from snake_mjx.arrow import ArrowJacobian, ArrowLayout, RowBlocks
-from snake_mjx.config import SOLVER_LOOPS
+from snake_mjx.config import LINE_SEARCHES, SOLVER_LOOPS
+from snake_mjx.linesearch import exact_linesearch
 from snake_mjx.smooth import smooth_dynamics
 
 
@@ -108,15 +109,20 @@ def _unrolled_linesearch():
 
 
 def solve(m: mjx.Model, d: mjx.Data, arrow: ArrowLayout, rows: RowBlocks,
-          loop: str = "while") -> mjx.Data:
+          loop: str = "while", line_search: str = "zoom") -> mjx.Data:
     """`mjx._src.solver.solve` for Newton with pyramidal cones, the search direction from
     `arrow_hessian_solve` (MJX 3.17.0's loop, warm start and stopping rule, unchanged), the
     constraint Jacobian the `rows` of `arrow.constraint_rows` (d's own efc_J is not read).
     `loop` (SimConfig.solver_loop): "while" keeps MJX's loops; "unrolled_linesearch" traces each
     line search's zoom steps, "unrolled" also the Newton iterations, as straight-line masked
-    copies (`_masked_loop`): the same iterates, a loop-free program."""
+    copies (`_masked_loop`): the same iterates, a loop-free program. `line_search`
+    (SimConfig.line_search): "zoom" is MJX's, "exact" `linesearch.exact_linesearch` (loop-free
+    whatever `loop` says)."""
     if loop not in SOLVER_LOOPS:
         raise ValueError(f"loop must be one of {SOLVER_LOOPS}, got {loop!r}")
+    if line_search not in LINE_SEARCHES:
+        raise ValueError(f"line_search must be one of {LINE_SEARCHES}, got {line_search!r}")
+    linesearch = exact_linesearch if line_search == "exact" else mjx_solver._linesearch
     Context = mjx_solver.Context
     d_full = d
     d = d.replace(_impl=d._impl.replace(efc_J=ArrowJacobian(rows, arrow)))
@@ -130,7 +136,7 @@ def solve(m: mjx.Model, d: mjx.Data, arrow: ArrowLayout, rows: RowBlocks,
         return ~done
 
     def body(ctx):
-        ctx = mjx_solver._linesearch(m, d, ctx)
+        ctx = linesearch(m, d, ctx)
         ctx = mjx_solver._update_constraint(m, d, ctx)
         ctx = _update_gradient(m, d, ctx, arrow, rows)
         return ctx.replace(search=-ctx.Mgrad, solver_niter=ctx.solver_niter + 1)
@@ -171,13 +177,14 @@ def euler(m: mjx.Model, d: mjx.Data, arrow: ArrowLayout) -> mjx.Data:
     return mjx_forward._advance(m, d, d.act_dot, arrow.assemble(qacc_r, qacc_b))
 
 
-def step(m: mjx.Model, d: mjx.Data, arrow: ArrowLayout, loop: str = "while") -> mjx.Data:
+def step(m: mjx.Model, d: mjx.Data, arrow: ArrowLayout, loop: str = "while",
+         line_search: str = "zoom") -> mjx.Data:
     """`mjx.step` (forward dynamics, then semi-implicit Euler) with the constraint rows in the arrow
     split, the arrow Newton solve and the arrow Euler update. The dense efc_J is not formed:
     Data's efc_J is left as it came in (`Simulator.init` zeroes it for the arrow step)."""
     if m.opt.integrator != mujoco.mjtIntegrator.mjINT_EULER:
         raise ValueError("newton.step integrates with Euler only")
     d, rows = smooth_dynamics(m, d, arrow)
-    d = solve(m, d, arrow, rows, loop)
+    d = solve(m, d, arrow, rows, loop, line_search)
     d = mjx.sensor_acc(m, d)
     return euler(m, d, arrow)

@@ -99,7 +99,7 @@ class Simulator:
         if self.arrow is None:
             d = mjx.step(mx, d)
         else:
-            d = newton.step(mx, d, self.arrow, self.cfg.sim.solver_loop)
+            d = newton.step(mx, d, self.arrow, self.cfg.sim.solver_loop, self.cfg.sim.line_search)
         return SimState(d, pool)
 
 

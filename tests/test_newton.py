@@ -14,7 +14,7 @@ from mujoco import mjx
 from mujoco.mjx._src import solver as mjx_solver
 from mujoco.mjx._src import support
 
-from snake_mjx import arrow, bench, newton, smooth
+from snake_mjx import arrow, bench, linesearch, newton, smooth
 from snake_mjx.config import ModelConfig, SimConfig
 from snake_mjx.sim import Simulator, SimState
 
@@ -192,6 +192,8 @@ def test_arrow_runs_only_where_it_applies():
         SimConfig(newton_hessian="sparse")
     with pytest.raises(ValueError, match="solver_loop"):
         SimConfig(solver_loop="unroll")
+    with pytest.raises(ValueError, match="line_search"):
+        SimConfig(line_search="bisect")
 
 
 def test_masked_loop_runs_a_batched_while_loop_exactly():
@@ -233,3 +235,35 @@ def test_unrolled_solver_loops_give_the_same_solve(pressed):
                                atol=1e-5 * float(jnp.abs(want.qfrc_constraint).max()))
     with pytest.raises(ValueError, match="loop"):
         newton.solve(m, d, sim.arrow, rows, "for")
+
+
+def test_exact_line_search_gives_the_zoom_s_solve(pressed):
+    """`line_search = "exact"` (linesearch.exact_linesearch: the line's minimum from one sort of
+    the rows' breakpoints) against MJX's zoom, on one pressed state with the servo's friction-loss
+    rows and hundreds of contacts: the first line search's step and cost, and the whole solve's
+    qacc and constraint forces (MJX's zoom stops within its tolerance of the same minimum)."""
+    sim, m, d = pressed
+    d, rows = jax.jit(lambda m, d: smooth.smooth_dynamics(m, d, sim.arrow))(m, d)
+
+    def first_searches(m, d, rows):
+        d = d.replace(_impl=d._impl.replace(efc_J=arrow.ArrowJacobian(rows, sim.arrow)))
+        ctx = newton._update_gradient(m, d, mjx_solver.Context.create(m, d, grad=False), sim.arrow, rows)
+        ctx = ctx.replace(search=-ctx.Mgrad)
+        steps = []
+        for search in (mjx_solver._linesearch, linesearch.exact_linesearch):
+            moved = mjx_solver._update_constraint(m, d, search(m, d, ctx))
+            alpha = jnp.dot(moved.qacc - ctx.qacc, ctx.search) / jnp.dot(ctx.search, ctx.search)
+            steps.append((alpha, moved.cost))
+        return ctx.cost, steps, [newton.solve(m, d, sim.arrow, rows, "while", ls) for ls in ("zoom", "exact")]
+
+    start_cost, ((alpha_zoom, cost_zoom), (alpha_exact, cost_exact)), (zoom, exact) = \
+        jax.jit(first_searches)(m, d, rows)
+    assert float(cost_zoom) < 0.9 * float(start_cost)  # the search moves: a real step
+    assert float(alpha_exact) == pytest.approx(float(alpha_zoom), rel=1e-3)
+    assert float(cost_exact) <= float(cost_zoom) + 1e-6 * abs(float(cost_zoom))
+    assert np.abs(np.asarray(zoom.qfrc_constraint)).max() > 1.0  # the floor pushes
+    np.testing.assert_allclose(exact.qacc, zoom.qacc, atol=1e-5 * float(jnp.abs(zoom.qacc).max()))
+    np.testing.assert_allclose(exact.qfrc_constraint, zoom.qfrc_constraint,
+                               atol=1e-5 * float(jnp.abs(zoom.qfrc_constraint).max()))
+    with pytest.raises(ValueError, match="line_search"):
+        newton.solve(m, d, sim.arrow, rows, "while", "bisect")
