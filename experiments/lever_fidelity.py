@@ -58,6 +58,10 @@ LEVERS = {
     **{f"arrow Newton + cap 256 + dt {ms} ms": {
         "sim": {"newton_hessian": "arrow", "max_contact_points": 256, "timestep": ms / 1000}}
        for ms in (8, 12, 16)},
+    # session 20: the exact line search (snake_mjx/linesearch.py), alone and with dt 8 ms
+    **{f"arrow Newton + cap 256 + exact line search{dt}": {
+        "sim": {"newton_hessian": "arrow", "max_contact_points": 256, "line_search": "exact", **extra}}
+       for dt, extra in (("", {}), (" + dt 8 ms", {"timestep": 0.008}))},
 }
 STEPS = 1000  # 2 s at dt = 2 ms
 

@@ -30,6 +30,9 @@
 #             Newton iterations unrolled too, and the unrolled step's device trace, gated.
 #   open:     target on an H100, loops on any other card (below; session 18), so that one
 #             call asked for without a kind answers what that card can answer.
+#   exact:    the exact line search (session 20) on any card: the step at 256 under MJX's zoom
+#             and under it, its device trace, and 256 soft rollouts of T = 30 s with it at dt 2
+#             and 8 ms beside the zoom's at dt 2 ms, gated.
 # Since session 10 the package's default soft step is the arrow solve, so every row and stage
 # that means MJX's own dense Newton says --newton-hessian dense (the stages above ran so).
 # steps and rollouts ran in session 7 (docs/benchmarks.md; rollouts as the same commands inline).
@@ -141,6 +144,24 @@ case "$stage" in
     )
     gated "${rows[@]}"
     rm -rf $OUT/trace ;;
+  exact)
+    # the exact line search (session 20, snake_mjx/linesearch.py: one sort in place of MJX's zoom
+    # loop; 891 -> 218 of the soft step's 2,802 thunks on the CPU) on any card: the step at 256
+    # under each line search, the exact step's device trace (its kernel count against session
+    # 15's 1,110), and the 256 soft rollouts of T = 30 s with it at dt 2 and 8 ms beside MJX's
+    # zoom at dt 2 ms (session 15 on an H200: 64.5 s), gated
+    a="--max-contact-points 256 --newton-hessian arrow"
+    r="--rollouts 256 --duration 30 --batches ''"
+    rows=(
+      "soft_b256|$a --batches 256|"
+      "soft_b256_exact|$a --line-search exact --batches 256|"
+      "soft_trace_b256_exact|$a --line-search exact --trace 256 --trace-dir $OUT/trace --batches ''|"
+      "soft_rollouts256_exact|$a --line-search exact $r|"
+      "soft_rollouts256_exact_dt8ms|$a --line-search exact --timestep 0.008 $r|"
+      "soft_rollouts256|$a $r|"
+    )
+    gated "${rows[@]}"
+    rm -rf $OUT/trace ;;
   target)
     bench ${SOFT_UNTIL:-420} --floors soft --solvers Newton --newton-hessian arrow --max-contact-points 256 \
       --rollouts 256 --duration 30 --c-duration 1 --batches 256,1024 --steps 20 --c-steps 300 \
@@ -152,5 +173,5 @@ case "$stage" in
     IFS='|' read -r lever_args lever_name <<< "${LEVERS:---timestep 0.008|dt8ms}"
     bench ${LIMIT:-585} --floors soft --solvers Newton --newton-hessian arrow --max-contact-points 256 \
       $lever_args --rollouts 256 --duration 30 --no-c --batches '' --out $OUT/bench_soft_arrow_${lever_name}_rollouts256.json ;;
-  *) echo "usage: call_bench.sh steps|rollouts|profile|caps|levers|latency|loops|target|open" >&2; exit 2 ;;
+  *) echo "usage: call_bench.sh steps|rollouts|profile|caps|levers|latency|loops|exact|target|open" >&2; exit 2 ;;
 esac
