@@ -382,6 +382,7 @@ def bench_trace(floor: str, batch: int, steps: int, trace_dir: str, solver: str 
     predicates). The trace runs under the `gate`'s lock."""
     import jax
 
+    from snake_mjx import newton
     from snake_mjx.devicetrace import trace_program
     from snake_mjx.sim import Simulator
 
@@ -389,7 +390,11 @@ def bench_trace(floor: str, batch: int, steps: int, trace_dir: str, solver: str 
     sim = Simulator(cfg)
     mx = sim.model_for(sim.default_params)
     stages = _profile_stages(sim, mx)
-    scopes = {f"snake_stage_{k}": name for k, (name, _) in enumerate(stages)}
+    scopes = {}
+    for k, (name, _) in enumerate(stages):
+        scopes[f"snake_stage_{k}"] = name
+        if name == "constraint solver" and sim.arrow is not None:  # the arrow solve's parts
+            scopes.update({scope: f"  solver: {label}" for scope, label in newton.SOLVER_PARTS.items()})
     state = in_contact_state(sim, mx, batch) if in_contact else rest_state(sim, mx, batch)
     jac_rows0 = _rows_placeholder(sim, mx, state)
     run = _repeat_stages(mx, stages, steps, scoped=True)

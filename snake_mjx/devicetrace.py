@@ -128,13 +128,15 @@ def busy_ns(ops: list[DeviceOp]) -> float:
 def attribute(ops: list[DeviceOp], op_names: dict[str, str], scopes: dict[str, str],
               steps: int, wall_s: float) -> dict:
     """Per step: each stage's kernel time (ms) and kernel count, from `scopes` {scope name found
-    in an op_name: stage label} (first match in order; the rest is `OTHER`), the busy time of all
-    operations, the wall time, and the idle time between them."""
+    in an op_name: stage label} (of nested scopes the innermost, the one named last in the
+    op_name; the rest is `OTHER`), the busy time of all operations, the wall time, and the idle
+    time between them."""
     stages = {label: {"stage": label, "kernel_ms": 0.0, "kernels": 0.0} for label in scopes.values()}
     stages[OTHER] = {"stage": OTHER, "kernel_ms": 0.0, "kernels": 0.0}
     for op in ops:
         op_name = op_names.get(op.hlo_op) or op_names.get(op.kernel_op, "")
-        label = next((lab for scope, lab in scopes.items() if scope in op_name), OTHER)
+        found = [(op_name.rfind(scope), lab) for scope, lab in scopes.items() if scope in op_name]
+        label = max(found)[1] if found else OTHER
         stages[label]["kernel_ms"] += op.duration_ns / 1e6 / steps
         stages[label]["kernels"] += 1 / steps
     for st in stages.values():  # per-step sums of many events: round off the float dust

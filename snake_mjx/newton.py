@@ -75,6 +75,18 @@ def arrow_hessian_solve(m: mjx.Model, d: mjx.Data, active: jax.Array, grad: jax.
     return arrow.assemble(x_r, x_b)
 
 
+# the solve's parts under their own `jax.named_scope` (bench --trace reports each): {scope: label}
+SOLVER_PARTS = {"newton_line_search": "line search", "newton_constraint_update": "constraint update",
+                "newton_direction": "direction (arrow solve)"}
+
+
+def _scoped(scope: str, fn):
+    def run(*args):
+        with jax.named_scope(scope):
+            return fn(*args)
+    return run
+
+
 def _update_gradient(m, d, ctx, arrow: ArrowLayout, rows: RowBlocks):
     """MJX's `_update_gradient` for Newton, with the arrow solve for M / grad."""
     grad = ctx.Ma - d.qfrc_smooth - ctx.qfrc_constraint
@@ -122,7 +134,10 @@ def solve(m: mjx.Model, d: mjx.Data, arrow: ArrowLayout, rows: RowBlocks,
         raise ValueError(f"loop must be one of {SOLVER_LOOPS}, got {loop!r}")
     if line_search not in LINE_SEARCHES:
         raise ValueError(f"line_search must be one of {LINE_SEARCHES}, got {line_search!r}")
-    linesearch = exact_linesearch if line_search == "exact" else mjx_solver._linesearch
+    linesearch = _scoped("newton_line_search",
+                         exact_linesearch if line_search == "exact" else mjx_solver._linesearch)
+    update_constraint = _scoped("newton_constraint_update", mjx_solver._update_constraint)
+    update_gradient = _scoped("newton_direction", _update_gradient)
     Context = mjx_solver.Context
     d_full = d
     d = d.replace(_impl=d._impl.replace(efc_J=ArrowJacobian(rows, arrow)))
@@ -137,8 +152,8 @@ def solve(m: mjx.Model, d: mjx.Data, arrow: ArrowLayout, rows: RowBlocks,
 
     def body(ctx):
         ctx = linesearch(m, d, ctx)
-        ctx = mjx_solver._update_constraint(m, d, ctx)
-        ctx = _update_gradient(m, d, ctx, arrow, rows)
+        ctx = update_constraint(m, d, ctx)
+        ctx = update_gradient(m, d, ctx, arrow, rows)
         return ctx.replace(search=-ctx.Mgrad, solver_niter=ctx.solver_niter + 1)
 
     qacc = d.qacc_smooth
@@ -147,7 +162,7 @@ def solve(m: mjx.Model, d: mjx.Data, arrow: ArrowLayout, rows: RowBlocks,
         smth = Context.create(m, d.replace(qacc=d.qacc_smooth), grad=False)
         qacc = jnp.where(warm.cost < smth.cost, d.qacc_warmstart, d.qacc_smooth)
     d = d.replace(qacc=qacc)
-    ctx = _update_gradient(m, d, Context.create(m, d, grad=False), arrow, rows)
+    ctx = update_gradient(m, d, Context.create(m, d, grad=False), arrow, rows)
     ctx = ctx.replace(search=-ctx.Mgrad)
     with _unrolled_linesearch() if loop != "while" else contextlib.nullcontext():
         if m.opt.iterations == 1:

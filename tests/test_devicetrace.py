@@ -33,6 +33,19 @@ def test_hlo_op_names_read_instruction_metadata():
                                               "dot.2": "jit(run)/snake_stage_0/dot_general"}
 
 
+def test_a_kernel_of_nested_scopes_goes_to_the_innermost():
+    """The arrow solve's parts (newton.SOLVER_PARTS) sit inside the solver stage's scope: a kernel
+    under both counts once, for the part; one under the stage alone, for the stage."""
+    names = {"fusion.1": "jit(run)/while/body/snake_stage_5/while/body/newton_line_search/mul",
+             "fusion.2": "jit(run)/while/body/snake_stage_5/select_n",
+             "copy.3": "jit(run)/while/body/copy"}
+    scopes = {"snake_stage_5": "solver", "newton_line_search": "line search"}
+    ops = [_op("fusion.1", 0, 10), _op("fusion.2", 10, 20), _op("copy.3", 30, 40)]
+    stages = {s["stage"]: s for s in devicetrace.attribute(ops, names, scopes, 1, 1e-6)["stages"]}
+    assert [stages[k]["kernels"] for k in ("solver", "line search", OTHER)] == [1, 1, 1]
+    assert stages["line search"]["kernel_ms"] == pytest.approx(1e-5)
+
+
 @pytest.fixture(scope="module")
 def traced(tmp_path_factory):
     """A scan of two scoped stages, one 512x the other's multiply-adds, traced on the CPU."""
