@@ -34,6 +34,7 @@ from mujoco.mjx._src import solver as mjx_solver
 from mujoco.mjx._src import support
 from mujoco.mjx._src.types import ConeType, DisableBit
 
+
 def _has_frictionloss(m: mjx.Model) -> bool:
     """Whether the friction rows are friction-loss (Huber) rows, as MJX's `_LSPoint` decides."""
     return bool((m._impl.dof_hasfrictionloss.any() or m._impl.tendon_hasfrictionloss.any())
@@ -63,9 +64,10 @@ def breakpoints(jaref: jax.Array, jv: jax.Array, efc_D: jax.Array, frictionloss:
     slope0 += jnp.sum(q1[:ne])
     curve0 += jnp.sum(q2[:ne])
     fr = slice(ne, ne + nf)
-    if not huber:
-        return slope0 + jnp.sum(q1[fr]), curve0 + jnp.sum(q2[fr]), jnp.concatenate(at), \
-            jnp.concatenate(d1), jnp.concatenate(d2)
+    if not huber:  # friction rows without loss: always quadratic
+        slope0 += jnp.sum(q1[fr])
+        curve0 += jnp.sum(q2[fr])
+        return slope0, curve0, jnp.concatenate(at), jnp.concatenate(d1), jnp.concatenate(d2)
     # friction loss f: linear (slope -f or +f in x) for x <= -r f and x >= r f, r = 1 / D
     f, xf, jvf, sf = frictionloss[fr], x[fr], jv[fr], sign[fr]
     rf = f / (efc_D[fr] + (efc_D[fr] == 0.0) * 1e-15)
