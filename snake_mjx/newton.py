@@ -15,7 +15,8 @@ x_r = S^-1 (g_r - B (g_b / c)), x_b = (g_b - B^T x_r) / c. The solver's iterates
 Newton iterates as MJX's (same line search, same constraint update, same stopping rule): only the
 linear algebra of the search direction changes, so results differ from `mjx.step` by float
 round-off alone (tests/test_newton.py checks the direction against MJX's dense solve and a step
-against `mjx.step`). The dofs' split and the constraint Jacobian in it (never the dense efc_J:
+against `mjx.step`). `SimConfig.line_search = "exact"` swaps MJX's zoom line search for
+`snake_mjx.linesearch`'s exact one (the same iterates to the zoom's tolerance). The dofs' split and the constraint Jacobian in it (never the dense efc_J:
 its robot columns and one block entry per row) are `snake_mjx.arrow`'s.
 
 This reaches into MJX's private solver module (`mujoco.mjx._src.solver`: `Context`,
@@ -81,6 +82,7 @@ SOLVER_PARTS = {"newton_line_search": "line search", "newton_constraint_update":
 
 
 def _scoped(scope: str, fn):
+    """`fn` traced under `jax.named_scope(scope)` (its kernels carry the scope's name)."""
     def run(*args):
         with jax.named_scope(scope):
             return fn(*args)
