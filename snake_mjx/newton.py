@@ -16,8 +16,9 @@ Newton iterates as MJX's (same line search, same constraint update, same stoppin
 linear algebra of the search direction changes, so results differ from `mjx.step` by float
 round-off alone (tests/test_newton.py checks the direction against MJX's dense solve and a step
 against `mjx.step`). `SimConfig.line_search = "exact"` swaps MJX's zoom line search for
-`snake_mjx.linesearch`'s exact one (the same iterates to the zoom's tolerance). The dofs' split and the constraint Jacobian in it (never the dense efc_J:
-its robot columns and one block entry per row) are `snake_mjx.arrow`'s.
+`snake_mjx.linesearch`'s exact one (the same iterates to the zoom's tolerance). The dofs' split
+and the constraint Jacobian in it (never the dense efc_J: its robot columns and one block entry
+per row) are `snake_mjx.arrow`'s.
 
 This reaches into MJX's private solver module (`mujoco.mjx._src.solver`: `Context`,
 `_linesearch`, `_update_constraint`, and `_while_loop_scan`, swapped while an unrolled solve is
@@ -77,8 +78,10 @@ def arrow_hessian_solve(m: mjx.Model, d: mjx.Data, active: jax.Array, grad: jax.
 
 
 # the solve's parts under their own `jax.named_scope` (bench --trace reports each): {scope: label}
-SOLVER_PARTS = {"newton_line_search": "line search", "newton_constraint_update": "constraint update",
-                "newton_direction": "direction (arrow solve)"}
+_LINE_SEARCH, _CONSTRAINT_UPDATE, _DIRECTION = ("newton_line_search", "newton_constraint_update",
+                                               "newton_direction")
+SOLVER_PARTS = {_LINE_SEARCH: "line search", _CONSTRAINT_UPDATE: "constraint update",
+                _DIRECTION: "direction (arrow solve)"}
 
 
 def _scoped(scope: str, fn):
@@ -136,10 +139,9 @@ def solve(m: mjx.Model, d: mjx.Data, arrow: ArrowLayout, rows: RowBlocks,
         raise ValueError(f"loop must be one of {SOLVER_LOOPS}, got {loop!r}")
     if line_search not in LINE_SEARCHES:
         raise ValueError(f"line_search must be one of {LINE_SEARCHES}, got {line_search!r}")
-    linesearch = _scoped("newton_line_search",
-                         exact_linesearch if line_search == "exact" else mjx_solver._linesearch)
-    update_constraint = _scoped("newton_constraint_update", mjx_solver._update_constraint)
-    update_gradient = _scoped("newton_direction", _update_gradient)
+    linesearch = _scoped(_LINE_SEARCH, exact_linesearch if line_search == "exact" else mjx_solver._linesearch)
+    update_constraint = _scoped(_CONSTRAINT_UPDATE, mjx_solver._update_constraint)
+    update_gradient = _scoped(_DIRECTION, _update_gradient)
     Context = mjx_solver.Context
     d_full = d
     d = d.replace(_impl=d._impl.replace(efc_J=ArrowJacobian(rows, arrow)))
