@@ -120,6 +120,29 @@ def arrow_layout(mj_model: mujoco.MjModel, block_dof: np.ndarray) -> ArrowLayout
     )
 
 
+def mass_parts(m: mjx.Model, d: mjx.Data, arrow: ArrowLayout) -> tuple[jax.Array, jax.Array]:
+    """(robot part of M as a dense nr x nr matrix, diagonal of M at the block dofs): all of M, which
+    has no block-robot and no block-block entries (`arrow_layout` checks)."""
+    M = d._impl.M if support.is_sparse(m) else d._impl.M.reshape(-1)
+    nr = arrow.robot_dof.size
+    lower = jnp.zeros((nr, nr), M.dtype).at[arrow.rr_row, arrow.rr_col].set(M[arrow.rr_adr])
+    return lower + jnp.tril(lower, -1).T, M[arrow.block_diag_adr]
+
+
+def solve_mass(m: mjx.Model, d: mjx.Data, arrow: ArrowLayout, x: jax.Array,
+               damping: Optional[jax.Array] = None) -> jax.Array:
+    """(M + diag(damping))^-1 x for an (nv,) x in the arrow split: a dense nr x nr Cholesky for the
+    robot's dofs and a division per block dof, where MJX factorises all nv dofs through the
+    kinematic tree (`factor_m`, then `solve_m`: sequential passes over the tree's depth, a few
+    kernels a level). `damping` (nv,) defaults to none."""
+    r, b = arrow.robot_dof, arrow.block_dof
+    m_rr, m_bb = mass_parts(m, d, arrow)
+    if damping is not None:
+        m_rr, m_bb = m_rr + jnp.diag(damping[r]), m_bb + damping[b]
+    factor = jax.scipy.linalg.cho_factor(m_rr)
+    return arrow.assemble(jax.scipy.linalg.cho_solve(factor, x[r]), x[b] / m_bb)
+
+
 class RowBlocks(NamedTuple):
     """Constraint Jacobian rows in the arrow split: their robot columns, and for each row the one
     block dof it touches and its entry there (block 0 with entry 0 for a row that touches none;

@@ -39,19 +39,10 @@ from mujoco.mjx._src import solver as mjx_solver
 from mujoco.mjx._src import support
 from mujoco.mjx._src.types import DisableBit
 
-from snake_mjx.arrow import ArrowJacobian, ArrowLayout, RowBlocks
+from snake_mjx.arrow import ArrowJacobian, ArrowLayout, RowBlocks, mass_parts, solve_mass
 from snake_mjx.config import LINE_SEARCHES, SOLVER_LOOPS
 from snake_mjx.linesearch import exact_linesearch
 from snake_mjx.smooth import smooth_dynamics
-
-
-def _mass_parts(m: mjx.Model, d: mjx.Data, arrow: ArrowLayout):
-    """(robot part of M as a dense nr x nr matrix, diagonal of M at the block dofs)."""
-    M = d._impl.M if support.is_sparse(m) else d._impl.M.reshape(-1)
-    nr = arrow.robot_dof.size
-    lower = jnp.zeros((nr, nr), M.dtype).at[arrow.rr_row, arrow.rr_col].set(M[arrow.rr_adr])
-    m_rr = lower + jnp.tril(lower, -1).T
-    return m_rr, M[arrow.block_diag_adr]
 
 
 def arrow_hessian_solve(m: mjx.Model, d: mjx.Data, active: jax.Array, grad: jax.Array,
@@ -63,7 +54,7 @@ def arrow_hessian_solve(m: mjx.Model, d: mjx.Data, active: jax.Array, grad: jax.
     r, b = arrow.robot_dof, arrow.block_dof
     weight = d._impl.efc_D * active
     weighted_r = weight[:, None] * rows.jac_robot
-    m_rr, m_bb = _mass_parts(m, d, arrow)
+    m_rr, m_bb = mass_parts(m, d, arrow)
     a = m_rr + rows.jac_robot.T @ weighted_r  # (nr, nr)
     coupling = jax.ops.segment_sum(weighted_r * rows.value[:, None], rows.block, b.size).T  # (nr, nb): B
     c = m_bb + jax.ops.segment_sum(weight * rows.value**2, rows.block, b.size)  # (nb,) the block diagonal
@@ -181,19 +172,12 @@ def solve(m: mjx.Model, d: mjx.Data, arrow: ArrowLayout, rows: RowBlocks,
 
 def euler(m: mjx.Model, d: mjx.Data, arrow: ArrowLayout) -> mjx.Data:
     """`mjx.euler` (semi-implicit in velocity, damping implicit) with (M + dt diag(damping)) solved
-    in the arrow split: a block dof's row of M is its diagonal alone, so the system is a dense
-    nr x nr Cholesky for the robot plus a division per block, where MJX re-factorises all nv
-    dofs through the kinematic tree (factor_m and solve_m, a sequential scan over tree depth)."""
+    in the arrow split (`arrow.solve_mass`), where MJX re-factorises all nv dofs through the
+    kinematic tree (factor_m and solve_m, a sequential scan over tree depth)."""
     if m.opt.disableflags & DisableBit.EULERDAMP:
         return mjx.euler(m, d)
-    r, b = arrow.robot_dof, arrow.block_dof
-    damping = m.opt.timestep * m.dof_damping
-    m_rr, m_bb = _mass_parts(m, d, arrow)
-    qfrc = d.qfrc_smooth + d.qfrc_constraint
-    factor = jax.scipy.linalg.cho_factor(m_rr + jnp.diag(damping[r]))
-    qacc_r = jax.scipy.linalg.cho_solve(factor, qfrc[r])
-    qacc_b = qfrc[b] / (m_bb + damping[b])
-    return mjx_forward._advance(m, d, d.act_dot, arrow.assemble(qacc_r, qacc_b))
+    qacc = solve_mass(m, d, arrow, d.qfrc_smooth + d.qfrc_constraint, m.opt.timestep * m.dof_damping)
+    return mjx_forward._advance(m, d, d.act_dot, qacc)
 
 
 def step(m: mjx.Model, d: mjx.Data, arrow: ArrowLayout, loop: str = "while",

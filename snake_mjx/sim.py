@@ -76,8 +76,10 @@ class Simulator:
             d = mjx.kinematics(mx, d)
             d, pool = self.pool.update(d, self.pool.init())
             d = mjx.forward(self.pool.place(mx, pool), d)
-        if self.arrow is not None:  # the arrow step never forms the dense efc_J: zero, not stale
-            d = d.tree_replace({"_impl.efc_J": jnp.zeros_like(d._impl.efc_J)})
+        if self.arrow is not None:  # the arrow step never forms the dense efc_J nor MJX's
+            # factorisation of M (qLD: arrow.solve_mass): zero, not stale
+            d = d.tree_replace({f"_impl.{name}": jnp.zeros_like(getattr(d._impl, name))
+                                for name in ("efc_J", "qLD", "qLDiagInv")})
         return SimState(d, pool)
 
     def servo_velocity(self, d: mjx.Data, joint_target: jax.Array) -> jax.Array:

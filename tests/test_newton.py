@@ -72,6 +72,31 @@ def test_applied_body_forces_as_mjx_accumulates_them(pressed):
     np.testing.assert_allclose(np.asarray(ours), np.asarray(mjx_own), atol=1e-5 * float(jnp.abs(mjx_own).max()))
 
 
+def test_arrow_smooth_acceleration_as_accurate_as_mjx_solve_m(pressed):
+    """smooth.fwd_acceleration's qacc_smooth = M^-1 qfrc_smooth in the arrow split (one dense
+    Cholesky of the robot's part, a division per block: arrow.solve_mass) against MJX's tree
+    factorisation (factor_m, solve_m) and the float64 solve, on a bent robot: as close to the
+    float64 solve as MJX's, at the robot's dofs and at the blocks' (M's robot part is
+    ill-conditioned, test_arrow_euler_as_accurate_as_mjx_euler)."""
+    sim, m, d = pressed
+    blocks = sim.arrow.block_dof  # their springs and dampers at rest cancel gravity: push them
+    block_qpos = np.asarray(m.jnt_qposadr)[np.asarray(m.dof_jntid)[blocks]]
+    push = jax.random.normal(jax.random.PRNGKey(3), (2, blocks.size)) * jnp.array([[1e-3], [1e-2]])
+    d = d.replace(qpos=d.qpos.at[sim.layout.joint_qpos].add(0.2).at[block_qpos].add(push[0]),
+                  qvel=d.qvel.at[blocks].add(push[1]))
+    d = jax.jit(lambda m, d: mjx.fwd_actuation(m, mjx.fwd_velocity(m, mjx.fwd_position(m, d))))(m, d)
+    reference, ours = jax.jit(lambda m, d: (mjx.fwd_acceleration(m, d),
+                                            smooth.fwd_acceleration(m, d, sim.arrow)))(m, d)
+    np.testing.assert_allclose(ours.qfrc_smooth, reference.qfrc_smooth, rtol=1e-6,
+                               atol=1e-6 * float(jnp.abs(reference.qfrc_smooth).max()))
+    exact = np.linalg.solve(np.asarray(support.full_m(m, d), np.float64), np.asarray(reference.qfrc_smooth, np.float64))
+    for dofs in (sim.arrow.robot_dof, blocks):
+        assert np.abs(exact[dofs]).max() > 1e-2  # both parts accelerate
+        error_mjx, error_arrow = (np.abs(np.asarray(x.qacc_smooth, np.float64)[dofs] - exact[dofs]).max()
+                                  for x in (reference, ours))
+        assert error_arrow <= max(error_mjx, 1e-6 * np.abs(exact[dofs]).max()), (error_arrow, error_mjx)
+
+
 def test_arrow_direction_equals_dense_cholesky(pressed):
     sim, m, d = pressed
     dense, ours, n_active, hessian, grad = jax.jit(lambda m, d: _directions(m, d, sim.arrow))(m, d)
