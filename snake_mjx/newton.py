@@ -119,7 +119,8 @@ def _unrolled_linesearch():
 def solve(m: mjx.Model, d: mjx.Data, arrow: ArrowLayout, rows: RowBlocks,
           loop: str = "while", line_search: str = "zoom") -> mjx.Data:
     """`mjx._src.solver.solve` for Newton with pyramidal cones, the search direction from
-    `arrow_hessian_solve` (MJX 3.17.0's loop, warm start and stopping rule, unchanged), the
+    `arrow_hessian_solve` (MJX 3.17.0's loop, warm start and stopping rule, unchanged; the
+    chosen warm start's context is kept, not created again), the
     constraint Jacobian the `rows` of `arrow.constraint_rows` (d's own efc_J is not read).
     `loop` (SimConfig.solver_loop): "while" keeps MJX's loops; "unrolled_linesearch" traces each
     line search's zoom steps, "unrolled" also the Newton iterations, as straight-line masked
@@ -151,13 +152,16 @@ def solve(m: mjx.Model, d: mjx.Data, arrow: ArrowLayout, rows: RowBlocks,
         ctx = update_gradient(m, d, ctx, arrow, rows)
         return ctx.replace(search=-ctx.Mgrad, solver_niter=ctx.solver_niter + 1)
 
-    qacc = d.qacc_smooth
+    # MJX's warm start: the warm or the smooth qacc, whichever costs less. MJX then creates the
+    # chosen qacc's context a third time; it is the same function of the same inputs as the one
+    # it chose, so the chosen one is kept (exact, one evaluation of the rows' costs less).
+    ctx = Context.create(m, d.replace(qacc=d.qacc_smooth), grad=False)
     if not m.opt.disableflags & DisableBit.WARMSTART:
         warm = Context.create(m, d.replace(qacc=d.qacc_warmstart), grad=False)
-        smth = Context.create(m, d.replace(qacc=d.qacc_smooth), grad=False)
-        qacc = jnp.where(warm.cost < smth.cost, d.qacc_warmstart, d.qacc_smooth)
-    d = d.replace(qacc=qacc)
-    ctx = update_gradient(m, d, Context.create(m, d, grad=False), arrow, rows)
+        use_warm = warm.cost < ctx.cost
+        ctx = jax.tree.map(lambda w, s: jnp.where(use_warm, w, s), warm, ctx)
+    d = d.replace(qacc=ctx.qacc)
+    ctx = update_gradient(m, d, ctx, arrow, rows)
     ctx = ctx.replace(search=-ctx.Mgrad)
     with _unrolled_linesearch() if loop != "while" else contextlib.nullcontext():
         if m.opt.iterations == 1:
@@ -167,7 +171,8 @@ def solve(m: mjx.Model, d: mjx.Data, arrow: ArrowLayout, rows: RowBlocks,
         else:
             ctx = jax.lax.while_loop(cond, body, ctx)
     return d_full.tree_replace({"qfrc_constraint": ctx.qfrc_constraint, "qacc": ctx.qacc,
-                                "_impl.efc_force": ctx.efc_force})
+                                "_impl.efc_force": ctx.efc_force,
+                                "_impl.solver_niter": ctx.solver_niter})  # MJX's own leaves it 0
 
 
 def euler(m: mjx.Model, d: mjx.Data, arrow: ArrowLayout) -> mjx.Data:
