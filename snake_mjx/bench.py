@@ -265,14 +265,16 @@ def _profile_stages(sim, mx):
     dense = sim.arrow is None
     return [
         ("block pool (update, place)", pool),
-        ("kinematics, inertia, factor M", on_data(*smooth.KINEMATICS, mjx.factor_m)) if dense
-        else ("kinematics, inertia", on_data(*smooth.KINEMATICS)),
+        ("kinematics, inertia, factor M", on_data(mjx.kinematics, mjx.com_pos, mjx.camlight, mjx.tendon,
+                                                  mjx.crb, mjx.tendon_armature, mjx.factor_m)) if dense
+        else ("kinematics, inertia", on_data(partial(smooth.kinematics, tree=sim.arrow.tree))),
         ("collision", on_data(mjx.collision)),
         ("constraint rows (make_constraint)" if dense else "constraint rows (arrow split)",
          on_data(mjx.make_constraint, mjx.transmission) if dense else arrow_rows),
-        ("velocity, actuation, smooth accel.", on_data(mjx.fwd_velocity, mjx.fwd_actuation,
-                                                       mjx.fwd_acceleration if dense else
-                                                       partial(smooth.fwd_acceleration, arrow=sim.arrow))),
+        ("velocity, actuation, smooth accel.",
+         on_data(mjx.fwd_velocity, mjx.fwd_actuation, mjx.fwd_acceleration) if dense else
+         on_data(partial(smooth.fwd_velocity, tree=sim.arrow.tree), mjx.fwd_actuation,
+                 partial(smooth.fwd_acceleration, arrow=sim.arrow))),
         ("constraint solver", on_data(mjx.solve) if dense else arrow_solve),
         ("integrator (Euler)", on_data(mjx.euler) if dense
          else on_data(lambda m, d: newton.euler(m, d, sim.arrow))),

@@ -22,49 +22,137 @@ from __future__ import annotations
 
 import jax
 import jax.numpy as jnp
+import mujoco
 import numpy as np
 from mujoco import mjx
+from mujoco.mjx._src import math as mjx_math
+from mujoco.mjx._src import passive as mjx_passive
 from mujoco.mjx._src import scan as mjx_scan
+from mujoco.mjx._src import smooth as mjx_smooth
+from mujoco.mjx._src import support as mjx_support
+from mujoco.mjx._src.types import DisableBit, JointType
 
 from snake_mjx.arrow import ArrowLayout, RowBlocks, constraint_rows, solve_mass
+from snake_mjx.treesum import TreeSums
 
 
-def xfrc_qfrc(m: mjx.Model, d: mjx.Data) -> jax.Array:
+def xfrc_qfrc(m: mjx.Model, d: mjx.Data, tree: TreeSums) -> jax.Array:
     """The generalised force of `xfrc_applied` (each body's world force at its centre of mass and
     torque), as `mjx._src.support.xfrc_accumulate`, in O(nbody + nv) instead of O(nbody * nv).
 
     Each body's force becomes a spatial force about its tree root's subtree centre of mass (MJX's
-    frame for cdof: jacp = v + w x r), the forces are summed up the tree once (as
-    `mjx._src.smooth.rne` sums its body forces), and dof i takes cdof_i . (the sum over the
-    subtree of its body)."""
+    frame for cdof: jacp = v + w x r), the forces are summed over each subtree (`tree`, as
+    `rne` sums its body forces), and dof i takes cdof_i . (the sum over the subtree of its
+    body)."""
     force, torque = d.xfrc_applied[:, :3], d.xfrc_applied[:, 3:]
     arm = d.xipos - d.subtree_com[np.asarray(m.body_rootid)]
-    spatial = jnp.concatenate([torque + jnp.cross(arm, force), force], axis=1)
-    subtree = mjx_scan.body_tree(m, lambda child, f: f if child is None else f + child, "b", "b",
-                                 spatial, reverse=True)
+    subtree = tree.subtree_sum(jnp.concatenate([torque + jnp.cross(arm, force), force], axis=1))
     return jax.vmap(jnp.dot)(d.cdof, subtree[np.asarray(m.dof_bodyid)])
+
+
+def com_pos(m: mjx.Model, d: mjx.Data, tree: TreeSums) -> mjx.Data:
+    """`mjx.com_pos` (subtree centres of mass, inertias and motion dofs about each tree's root
+    subtree centre of mass) with the subtree sums of `tree` (`TreeSums.subtree_sum`)."""
+    pos = tree.subtree_sum(d.xipos * m.body_mass[:, None])
+    mass = tree.subtree_sum(m.body_mass)
+    subtree_com = pos / jnp.maximum(mass, mujoco.mjMINVAL)[:, None]
+    subtree_com = jnp.where((mass < mujoco.mjMINVAL)[:, None], d.xipos, subtree_com)
+    d = d.replace(subtree_com=subtree_com)
+
+    @jax.vmap
+    def inert_com(inert, ximat, off, mass):  # MJX's: cinert is triu(inertia), mass * off, mass
+        h = jnp.cross(off, -jnp.eye(3))
+        inert = mjx_math.matmul_unroll((ximat * inert), ximat.T)
+        inert += mjx_math.matmul_unroll(h, h.T) * mass
+        inert = inert[([0, 1, 2, 0, 0, 1], [0, 1, 2, 1, 2, 2])]
+        return jnp.concatenate([inert, off * mass, mass[None]])
+
+    root_com = subtree_com[np.asarray(m.body_rootid)]
+    cinert = inert_com(m.body_inertia, d.ximat, d.xipos - root_com, m.body_mass)
+    d = d.tree_replace({"_impl.cinert": cinert})
+
+    def cdof_fn(jnt_types, root_com, xmat, xanchor, xaxis):  # MJX's, joint by joint
+        cdofs = []
+        dof_com = lambda a, o: jnp.concatenate([a, jnp.cross(a, o)])  # noqa: E731
+        for i, jnt_type in enumerate(jnt_types):
+            offset = root_com - xanchor[i]
+            if jnt_type == JointType.FREE:
+                cdofs.append(jnp.eye(3, 6, 3))
+                cdofs.append(jax.vmap(dof_com, in_axes=(0, None))(xmat.T, offset))
+            elif jnt_type == JointType.BALL:
+                cdofs.append(jax.vmap(dof_com, in_axes=(0, None))(xmat.T, offset))
+            elif jnt_type == JointType.HINGE:
+                cdofs.append(dof_com(xaxis[i], offset)[None])
+            else:  # slide
+                cdofs.append(jnp.concatenate((jnp.zeros((3,)), xaxis[i]))[None])
+        return jnp.concatenate(cdofs) if cdofs else jnp.empty((0, 6))
+
+    cdof = mjx_scan.flat(m, cdof_fn, "jbbjj", "v", m.jnt_type, root_com, d.xmat, d.xanchor, d.xaxis)
+    return d.replace(cdof=cdof)
+
+
+def crb(m: mjx.Model, d: mjx.Data, tree: TreeSums) -> mjx.Data:
+    """`mjx.crb` (composite rigid body inertias, then M) with the subtree sums of `tree`."""
+    crb_body = tree.subtree_sum(d._impl.cinert).at[0].set(0.0)
+    crb_cdof = jax.vmap(mjx_math.inert_mul)(crb_body[np.asarray(m.dof_bodyid)], d.cdof)
+    return d.tree_replace({"_impl.crb": crb_body,
+                           "_impl.M": mjx_support.make_m(m, crb_cdof, d.cdof, m.dof_armature)})
+
+
+def com_vel(m: mjx.Model, d: mjx.Data, tree: TreeSums) -> mjx.Data:
+    """`mjx.com_vel` (body velocities cvel, cdof_dot) with the sums of `tree`: a body's velocity
+    is the sum of cdof * qvel over the dofs that move it, and cdof_dot crosses the velocity
+    before the dof (`TreeSums.dof_before`: MuJoCo's order, ball and free rotations together)."""
+    motion = d.cdof * d.qvel[:, None]
+    cdof_dot = jax.vmap(mjx_math.motion_cross)(tree.before_dof(motion), d.cdof)
+    return d.replace(cvel=tree.body_sum(motion), cdof_dot=cdof_dot)
+
+
+def rne(m: mjx.Model, d: mjx.Data, tree: TreeSums) -> mjx.Data:
+    """`mjx.rne` without the inertial term (flg_acc False: qfrc_bias, the Coriolis, centrifugal
+    and gravity forces) with the sums of `tree`: the bodies' accelerations down the tree and
+    their forces up it."""
+    gravity = jnp.zeros(6) if m.opt.disableflags & DisableBit.GRAVITY else jnp.concatenate(
+        (jnp.zeros(3), -m.opt.gravity))
+    cacc = gravity + tree.body_sum(d.cdof_dot * d.qvel[:, None])
+
+    def body_force(cinert, cacc, cvel):
+        return (mjx_math.inert_mul(cinert, cacc)
+                + mjx_math.motion_cross_force(cvel, mjx_math.inert_mul(cinert, cvel)))
+
+    cfrc = tree.subtree_sum(jax.vmap(body_force)(d._impl.cinert, cacc, d.cvel))
+    return d.replace(qfrc_bias=jax.vmap(jnp.dot)(d.cdof, cfrc[np.asarray(m.dof_bodyid)]))
+
+
+def fwd_velocity(m: mjx.Model, d: mjx.Data, tree: TreeSums) -> mjx.Data:
+    """`mjx.fwd_velocity` with `com_vel` and `rne` of `tree`."""
+    d = d.tree_replace({"_impl.actuator_velocity": d._impl.actuator_moment @ d.qvel,
+                        "_impl.ten_velocity": d._impl.ten_J @ d.qvel})
+    d = mjx_passive.passive(m, com_vel(m, d, tree))
+    return mjx_smooth.tendon_bias(m, rne(m, d, tree))
 
 
 def fwd_acceleration(m: mjx.Model, d: mjx.Data, arrow: ArrowLayout) -> mjx.Data:
     """`mjx.fwd_acceleration` (all non-constraint forces, then qacc_smooth = M^-1 qfrc_smooth)
     with the applied body forces accumulated by `xfrc_qfrc` and M^-1 in the arrow split
     (`arrow.solve_mass`)."""
-    qfrc_smooth = d.qfrc_passive - d.qfrc_bias + d.qfrc_actuator + d.qfrc_applied + xfrc_qfrc(m, d)
+    qfrc_smooth = d.qfrc_passive - d.qfrc_bias + d.qfrc_actuator + d.qfrc_applied + xfrc_qfrc(m, d, arrow.tree)
     return d.replace(qfrc_smooth=qfrc_smooth, qacc_smooth=solve_mass(m, d, arrow, qfrc_smooth))
 
 
-# `mjx.fwd_position`'s stages before collision, in its order (kinematics, inertia), but for
-# `mjx.factor_m`: the arrow step solves with M in the arrow split (`arrow.solve_mass`), so MJX's
-# factorisation of M through the tree (qLD) is never read; `bench --profile` times them as one stage
-KINEMATICS = (mjx.kinematics, mjx.com_pos, mjx.camlight, mjx.tendon, mjx.crb, mjx.tendon_armature)
+def kinematics(m: mjx.Model, d: mjx.Data, tree: TreeSums) -> mjx.Data:
+    """`mjx.fwd_position`'s stages before collision, in its order (body poses, inertias and M),
+    with `com_pos` and `crb` of `tree`, and without `mjx.factor_m`: the arrow step solves with M
+    in the arrow split (`arrow.solve_mass`), so MJX's factorisation of M (qLD) is never read."""
+    d = com_pos(m, mjx.kinematics(m, d), tree)
+    d = crb(m, mjx.tendon(m, mjx.camlight(m, d)), tree)
+    return mjx.tendon_armature(m, d)
 
 
 def fwd_position(m: mjx.Model, d: mjx.Data, arrow: ArrowLayout) -> tuple[mjx.Data, RowBlocks]:
     """`mjx.fwd_position` (kinematics, inertia, collision, constraint rows, transmission) with the
-    constraint rows in the arrow split (`arrow.constraint_rows`)."""
-    for fn in KINEMATICS + (mjx.collision,):
-        d = fn(m, d)
-    d, rows = constraint_rows(m, d, arrow)
+    tree's sums (`kinematics`) and the constraint rows in the arrow split (`arrow.constraint_rows`)."""
+    d, rows = constraint_rows(m, mjx.collision(m, kinematics(m, d, arrow.tree)), arrow)
     return mjx.transmission(m, d), rows
 
 
@@ -73,7 +161,7 @@ def smooth_dynamics(m: mjx.Model, d: mjx.Data, arrow: ArrowLayout) -> tuple[mjx.
     arrow split), velocities, actuation, and the unconstrained acceleration (with their sensors)."""
     d, rows = fwd_position(m, d, arrow)
     d = mjx.sensor_pos(m, d)
-    d = mjx.fwd_velocity(m, d)
+    d = fwd_velocity(m, d, arrow.tree)
     d = mjx.sensor_vel(m, d)
     d = mjx.fwd_actuation(m, d)
     return fwd_acceleration(m, d, arrow), rows

@@ -67,7 +67,8 @@ def test_applied_body_forces_as_mjx_accumulates_them(pressed):
     d = d.replace(qpos=d.qpos.at[sim.layout.joint_qpos].add(0.2))
     wrench = jax.random.normal(jax.random.PRNGKey(1), d.xfrc_applied.shape)
     d = jax.jit(mjx.fwd_position)(m, d).replace(xfrc_applied=wrench)
-    ours, mjx_own = jax.jit(smooth.xfrc_qfrc)(m, d), jax.jit(support.xfrc_accumulate)(m, d)
+    ours = jax.jit(lambda m, d: smooth.xfrc_qfrc(m, d, sim.arrow.tree))(m, d)
+    mjx_own = jax.jit(support.xfrc_accumulate)(m, d)
     assert float(jnp.abs(mjx_own).max()) > 1.0
     np.testing.assert_allclose(np.asarray(ours), np.asarray(mjx_own), atol=1e-5 * float(jnp.abs(mjx_own).max()))
 
