@@ -29,7 +29,7 @@ from mujoco.mjx._src import constraint as mjx_constraint
 from mujoco.mjx._src import support
 from mujoco.mjx._src.types import DisableBit
 
-from snake_mjx.treesum import TreeSums, tree_sums
+from snake_mjx.treepass import TreePasses, tree_passes
 
 
 class ArrowLayout(NamedTuple):
@@ -43,7 +43,7 @@ class ArrowLayout(NamedTuple):
     block_diag_adr: np.ndarray  # (nb,) address of each block dof's diagonal entry of M
     body_robot_mask: np.ndarray  # (nbody, nr) bool: robot dof j moves body b
     body_block: np.ndarray  # (nbody,) index into block_dof of the body's dof, -1 if not a block
-    tree: TreeSums  # the body tree's sums (the blocks are leaves): the smooth step's tree passes
+    tree: TreePasses  # the body tree's sums (the blocks are leaves): the smooth step's tree passes
 
     def assemble(self, robot_part: jax.Array, block_part: jax.Array) -> jax.Array:
         """The (nv,) vector with these values at the robot and at the block dofs."""
@@ -120,7 +120,7 @@ def arrow_layout(mj_model: mujoco.MjModel, block_dof: np.ndarray) -> ArrowLayout
         block_diag_adr=diag_adr[block_dof],
         body_robot_mask=moves[:, robot_dof],
         body_block=body_block,
-        tree=tree_sums(mj_model),
+        tree=tree_passes(mj_model),
     )
 
 

@@ -33,10 +33,10 @@ from mujoco.mjx._src import support as mjx_support
 from mujoco.mjx._src.types import DisableBit, JointType
 
 from snake_mjx.arrow import ArrowLayout, RowBlocks, constraint_rows, solve_mass
-from snake_mjx.treesum import TreeSums
+from snake_mjx.treepass import TreePasses
 
 
-def xfrc_qfrc(m: mjx.Model, d: mjx.Data, tree: TreeSums) -> jax.Array:
+def xfrc_qfrc(m: mjx.Model, d: mjx.Data, tree: TreePasses) -> jax.Array:
     """The generalised force of `xfrc_applied` (each body's world force at its centre of mass and
     torque), as `mjx._src.support.xfrc_accumulate`, in O(nbody + nv) instead of O(nbody * nv).
 
@@ -50,9 +50,74 @@ def xfrc_qfrc(m: mjx.Model, d: mjx.Data, tree: TreeSums) -> jax.Array:
     return jax.vmap(jnp.dot)(d.cdof, subtree[np.asarray(m.dof_bodyid)])
 
 
-def com_pos(m: mjx.Model, d: mjx.Data, tree: TreeSums) -> mjx.Data:
+def _local_frame(jnt_types, jnt_pos, jnt_axis, qpos, qpos0, pos, quat):
+    """MJX's kinematics body function with the parent's frame the identity: the body's frame in
+    its parent's (body_pos and body_quat, then its joints in order), its joints' anchors and
+    axes in that frame, and its normalised qpos."""
+    anchors, axes = [], []
+    qpos_i = 0
+    for i, jnt_type in enumerate(jnt_types):
+        if jnt_type == JointType.FREE:
+            anchor, axis = qpos[qpos_i: qpos_i + 3], jnp.array([0.0, 0.0, 1.0])
+        else:
+            anchor = mjx_math.rotate(jnt_pos[i], quat) + pos
+            axis = mjx_math.rotate(jnt_axis[i], quat)
+        anchors, axes = anchors + [anchor], axes + [axis]
+        if jnt_type == JointType.FREE:
+            pos = qpos[qpos_i: qpos_i + 3]
+            quat = mjx_math.normalize(qpos[qpos_i + 3: qpos_i + 7])
+            qpos = qpos.at[qpos_i + 3: qpos_i + 7].set(quat)
+            qpos_i += 7
+        elif jnt_type == JointType.BALL:
+            qloc = mjx_math.normalize(qpos[qpos_i: qpos_i + 4])
+            qpos = qpos.at[qpos_i: qpos_i + 4].set(qloc)
+            quat = mjx_math.quat_mul(quat, qloc)
+            pos = anchor - mjx_math.rotate(jnt_pos[i], quat)  # off-centre rotation
+            qpos_i += 4
+        elif jnt_type == JointType.HINGE:
+            quat = mjx_math.quat_mul(quat, mjx_math.axis_angle_to_quat(jnt_axis[i], qpos[qpos_i] - qpos0[qpos_i]))
+            pos = anchor - mjx_math.rotate(jnt_pos[i], quat)
+            qpos_i += 1
+        else:  # slide
+            pos += axis * (qpos[qpos_i] - qpos0[qpos_i])
+            qpos_i += 1
+    anchor = jnp.stack(anchors) if anchors else jnp.empty((0, 3))
+    axis = jnp.stack(axes) if axes else jnp.empty((0, 3))
+    return qpos, anchor, axis, pos, quat
+
+
+def body_kinematics(m: mjx.Model, d: mjx.Data, tree: TreePasses) -> mjx.Data:
+    """`mjx.kinematics` (body, joint, geom and site poses from qpos) with the bodies' frames
+    composed by `tree` (`TreePasses.compose`, log2 of the depth in rounds) instead of one tree
+    level at a time: every body's frame in its parent's comes first, all at once (MJX's body
+    function from an identity parent), then the world frames, then the joints' anchors and axes
+    through their parents' world frames. A free joint's anchor is already in the world's (its
+    body is a world child)."""
+    if m.nmocap:
+        raise ValueError("body_kinematics does not handle mocap bodies (use mjx.kinematics)")
+    qpos, anchor, axis, pos, quat = mjx_scan.flat(m, _local_frame, "jjjqqbb", "qjjbb", m.jnt_type, m.jnt_pos,
+                                                  m.jnt_axis, d.qpos, m.qpos0, m.body_pos, m.body_quat)
+    xpos, xquat = tree.compose(pos, quat)
+    parent = np.asarray(tree.parent)[np.asarray(m.jnt_bodyid)]
+    xanchor = xpos[parent] + jax.vmap(mjx_math.rotate)(anchor, xquat[parent])
+    xaxis = jax.vmap(mjx_math.rotate)(axis, xquat[parent])
+    xmat = jax.vmap(mjx_math.quat_to_mat)(xquat)
+    local_to_global = jax.vmap(mjx_support.local_to_global)
+    xipos, ximat = local_to_global(xpos, xquat, m.body_ipos, m.body_iquat)
+    d = d.replace(qpos=qpos, xanchor=xanchor, xaxis=xaxis, xpos=xpos, xquat=xquat, xmat=xmat,
+                  xipos=xipos, ximat=ximat)
+    if m.ngeom:
+        geom_xpos, geom_xmat = local_to_global(xpos[m.geom_bodyid], xquat[m.geom_bodyid], m.geom_pos, m.geom_quat)
+        d = d.replace(geom_xpos=geom_xpos, geom_xmat=geom_xmat)
+    if m.nsite:
+        site_xpos, site_xmat = local_to_global(xpos[m.site_bodyid], xquat[m.site_bodyid], m.site_pos, m.site_quat)
+        d = d.replace(site_xpos=site_xpos, site_xmat=site_xmat)
+    return d
+
+
+def com_pos(m: mjx.Model, d: mjx.Data, tree: TreePasses) -> mjx.Data:
     """`mjx.com_pos` (subtree centres of mass, inertias and motion dofs about each tree's root
-    subtree centre of mass) with the subtree sums of `tree` (`TreeSums.subtree_sum`)."""
+    subtree centre of mass) with the subtree sums of `tree` (`TreePasses.subtree_sum`)."""
     pos = tree.subtree_sum(d.xipos * m.body_mass[:, None])
     mass = tree.subtree_sum(m.body_mass)
     subtree_com = pos / jnp.maximum(mass, mujoco.mjMINVAL)[:, None]
@@ -91,7 +156,7 @@ def com_pos(m: mjx.Model, d: mjx.Data, tree: TreeSums) -> mjx.Data:
     return d.replace(cdof=cdof)
 
 
-def crb(m: mjx.Model, d: mjx.Data, tree: TreeSums) -> mjx.Data:
+def crb(m: mjx.Model, d: mjx.Data, tree: TreePasses) -> mjx.Data:
     """`mjx.crb` (composite rigid body inertias, then M) with the subtree sums of `tree`."""
     crb_body = tree.subtree_sum(d._impl.cinert).at[0].set(0.0)
     crb_cdof = jax.vmap(mjx_math.inert_mul)(crb_body[np.asarray(m.dof_bodyid)], d.cdof)
@@ -99,16 +164,16 @@ def crb(m: mjx.Model, d: mjx.Data, tree: TreeSums) -> mjx.Data:
                            "_impl.M": mjx_support.make_m(m, crb_cdof, d.cdof, m.dof_armature)})
 
 
-def com_vel(m: mjx.Model, d: mjx.Data, tree: TreeSums) -> mjx.Data:
+def com_vel(m: mjx.Model, d: mjx.Data, tree: TreePasses) -> mjx.Data:
     """`mjx.com_vel` (body velocities cvel, cdof_dot) with the sums of `tree`: a body's velocity
     is the sum of cdof * qvel over the dofs that move it, and cdof_dot crosses the velocity
-    before the dof (`TreeSums.dof_before`: MuJoCo's order, ball and free rotations together)."""
+    before the dof (`TreePasses.dof_before`: MuJoCo's order, ball and free rotations together)."""
     motion = d.cdof * d.qvel[:, None]
     cdof_dot = jax.vmap(mjx_math.motion_cross)(tree.before_dof(motion), d.cdof)
     return d.replace(cvel=tree.body_sum(motion), cdof_dot=cdof_dot)
 
 
-def rne(m: mjx.Model, d: mjx.Data, tree: TreeSums) -> mjx.Data:
+def rne(m: mjx.Model, d: mjx.Data, tree: TreePasses) -> mjx.Data:
     """`mjx.rne` without the inertial term (flg_acc False: qfrc_bias, the Coriolis, centrifugal
     and gravity forces) with the sums of `tree`: the bodies' accelerations down the tree and
     their forces up it."""
@@ -124,7 +189,7 @@ def rne(m: mjx.Model, d: mjx.Data, tree: TreeSums) -> mjx.Data:
     return d.replace(qfrc_bias=jax.vmap(jnp.dot)(d.cdof, cfrc[np.asarray(m.dof_bodyid)]))
 
 
-def fwd_velocity(m: mjx.Model, d: mjx.Data, tree: TreeSums) -> mjx.Data:
+def fwd_velocity(m: mjx.Model, d: mjx.Data, tree: TreePasses) -> mjx.Data:
     """`mjx.fwd_velocity` with `com_vel` and `rne` of `tree`."""
     d = d.tree_replace({"_impl.actuator_velocity": d._impl.actuator_moment @ d.qvel,
                         "_impl.ten_velocity": d._impl.ten_J @ d.qvel})
@@ -140,11 +205,11 @@ def fwd_acceleration(m: mjx.Model, d: mjx.Data, arrow: ArrowLayout) -> mjx.Data:
     return d.replace(qfrc_smooth=qfrc_smooth, qacc_smooth=solve_mass(m, d, arrow, qfrc_smooth))
 
 
-def kinematics(m: mjx.Model, d: mjx.Data, tree: TreeSums) -> mjx.Data:
+def kinematics(m: mjx.Model, d: mjx.Data, tree: TreePasses) -> mjx.Data:
     """`mjx.fwd_position`'s stages before collision, in its order (body poses, inertias and M),
     with `com_pos` and `crb` of `tree`, and without `mjx.factor_m`: the arrow step solves with M
     in the arrow split (`arrow.solve_mass`), so MJX's factorisation of M (qLD) is never read."""
-    d = com_pos(m, mjx.kinematics(m, d), tree)
+    d = com_pos(m, body_kinematics(m, d, tree), tree)
     d = crb(m, mjx.tendon(m, mjx.camlight(m, d)), tree)
     return mjx.tendon_armature(m, d)
 

@@ -1,4 +1,4 @@
-"""The tree's summing passes as products (snake_mjx/treesum.py) and the smooth step's functions
+"""The tree's summing passes as products (snake_mjx/treepass.py) and the smooth step's functions
 built on them (snake_mjx/smooth.py) against MJX's own level-by-level passes: on a small model
 with every joint type, a body with two joints, a ball below a hinge, a free body that is not a
 leaf and leaves with and without a dof; and on the soft floor's pressed state (test_newton's)."""
@@ -10,7 +10,7 @@ import pytest
 from mujoco import mjx
 
 from snake_mjx import smooth
-from snake_mjx.treesum import tree_sums
+from snake_mjx.treepass import tree_passes
 
 MIXED = """
 <mujoco>
@@ -23,6 +23,7 @@ MIXED = """
         <joint type="hinge" axis="0 0 1"/>
         <joint type="hinge" axis="0 1 0"/>
         <geom type="box" size="0.1 0.05 0.02" mass="0.7"/>
+        <site pos="0.05 0.02 0" quat="0.9 0.1 0.3 0"/>
         <body pos="0.2 0.1 0">
           <joint type="ball"/>
           <geom type="sphere" size="0.06" mass="0.4"/>
@@ -42,6 +43,8 @@ MIXED = """
 """
 
 FIELDS = {  # MJX's function, ours, the fields they set
+    "kinematics": (mjx.kinematics, smooth.body_kinematics,
+                   ("qpos", "xanchor", "xaxis", "xpos", "xquat", "xmat", "xipos", "ximat", "geom_xpos", "geom_xmat", "site_xpos", "site_xmat")),
     "com_pos": (mjx.com_pos, smooth.com_pos, ("subtree_com", "_impl.cinert", "cdof")),
     "crb": (mjx.crb, smooth.crb, ("_impl.crb", "_impl.M")),
     "com_vel": (mjx.com_vel, smooth.com_vel, ("cvel", "cdof_dot")),
@@ -58,7 +61,7 @@ def _field(d, path):
 def _compare(m, d, tree):
     """Each function of FIELDS from MJX's inputs (d after MJX's kinematics and the stages before
     it), ours against MJX's."""
-    stages = {"com_pos": lambda m, d: mjx.kinematics(m, d), "crb": lambda m, d: mjx.com_pos(m, mjx.kinematics(m, d)),
+    stages = {"kinematics": lambda m, d: d, "com_pos": lambda m, d: mjx.kinematics(m, d), "crb": lambda m, d: mjx.com_pos(m, mjx.kinematics(m, d)),
               "com_vel": mjx.fwd_position, "fwd_velocity": mjx.fwd_position}
     for name, (theirs, ours, fields) in FIELDS.items():
         before = jax.jit(stages[name])(m, d)
@@ -71,7 +74,7 @@ def _compare(m, d, tree):
 
 def test_tree_split_of_a_mixed_model():
     mj = mujoco.MjModel.from_xml_string(MIXED)
-    tree = tree_sums(mj)
+    tree = tree_passes(mj)
     names = [mujoco.mj_id2name(mj, mujoco.mjtObj.mjOBJ_BODY, b) for b in tree.leaf_body]
     assert names == ["slider", "pin", "fixed"]  # world children without children, <= 1 dof
     assert list(tree.leaf_dof[:2]) == [mj.body_dofadr[tree.leaf_body[0]], mj.body_dofadr[tree.leaf_body[1]]]
@@ -82,7 +85,7 @@ def test_tree_split_of_a_mixed_model():
     assert (rows == rows[0]).all() and rows[0].sum() == 6 + 2  # the free joint's and the hinges'
 
 
-def test_tree_sums_equal_mjx_passes_on_a_mixed_model():
+def test_tree_passes_equal_mjx_passes_on_a_mixed_model():
     mj = mujoco.MjModel.from_xml_string(MIXED)
     m = mjx.put_model(mj)
     rng = np.random.default_rng(0)
@@ -92,10 +95,10 @@ def test_tree_sums_equal_mjx_passes_on_a_mixed_model():
     ball_adr = mj.jnt_qposadr[np.flatnonzero(mj.jnt_type == mujoco.mjtJoint.mjJNT_BALL)[0]]
     qpos[ball_adr:ball_adr + 4] /= np.linalg.norm(qpos[ball_adr:ball_adr + 4])
     d = d.replace(qpos=qpos.astype(np.float32), qvel=rng.normal(size=mj.nv).astype(np.float32))
-    _compare(m, d, tree_sums(mj))
+    _compare(m, d, tree_passes(mj))
 
 
-def test_tree_sums_equal_mjx_passes_on_the_soft_floor():
+def test_tree_passes_equal_mjx_passes_on_the_soft_floor():
     import test_newton
 
     sim, m, d = test_newton._pressed()

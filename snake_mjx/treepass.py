@@ -1,21 +1,23 @@
-"""The kinematic tree's summing passes as a few dense products, where MJX walks the tree one
-depth level at a time.
+"""The kinematic tree's passes in a few dense steps, where MJX walks the tree one depth level
+at a time.
 
 Why: MJX's `scan.body_tree` runs a pass as one small step per depth level of the body tree (a
 gather from the parents or children, the body function, a scatter, per level and joint-type
-group). On the soft floor the robot is a chain 15 bodies deep, and six of the step's seven tree
-passes are plain sums: the subtree masses and centres of mass (`com_pos`), the composite
+group). On the soft floor the robot is a chain 15 bodies deep, and the step makes seven such
+passes. Six are plain sums: the subtree masses and centres of mass (`com_pos`), the composite
 inertias (`crb`), the bodies' velocities (`com_vel`), accelerations and forces (`rne`), and the
 applied forces (`smooth.xfrc_qfrc`). In MJX's frame (every spatial quantity about its tree's
 root subtree centre of mass) they need no transform between levels, so each is a product with a
-constant 0/1 matrix. Only the body poses (`kinematics`) compose transforms and stay MJX's.
+constant 0/1 matrix. The seventh, the bodies' poses (`kinematics`), composes frames: each body's
+frame in its parent's is computed for all bodies at once, then composed by pointer jumping,
+ceil(log2(depth)) rounds (4 for 15) of one gather and one composition (`TreePasses.compose`).
 
 The bodies split in two. A leaf is a world child without children and with at most one dof
 (the floor's 540 blocks and the robot's 14 servo references): its subtree is itself and its
 only ancestor is the world. The rest (the world and the robot's links, 16 bodies) is the tree,
 whose sums are (nt x nt) and (nt x ndt) products; with leaves alone the products are empty.
+On the CPU (batch 4, cap 256) the step's thunks fall from 1,797 to 1,300 (session 21).
 """
-
 from __future__ import annotations
 
 from typing import NamedTuple
@@ -24,9 +26,10 @@ import jax
 import jax.numpy as jnp
 import mujoco
 import numpy as np
+from mujoco.mjx._src import math as mjx_math
 
 
-class TreeSums(NamedTuple):
+class TreePasses(NamedTuple):
     """Static index arrays and 0/1 matrices (numpy) for the tree's sums (module doc)."""
 
     tree_body: np.ndarray  # (nt,) the bodies that are not leaves, the world (0) first
@@ -36,6 +39,20 @@ class TreeSums(NamedTuple):
     tree_dof: np.ndarray  # (ndt,) the dofs of the tree's bodies
     body_dof: np.ndarray  # (nt, ndt): tree dof j moves tree body i (a dof of it or of an ancestor)
     dof_before: np.ndarray  # (ndt, ndt): tree dof j is in the velocity that dof i's cdof_dot crosses
+    jumps: np.ndarray  # (rounds, nt): jumps[k, i] the tree position of body i's 2^k-th ancestor (the world at most)
+    parent: np.ndarray  # (nbody,) body_parentid
+
+    def compose(self, local_pos: jax.Array, local_quat: jax.Array) -> tuple[jax.Array, jax.Array]:
+        """(nbody, 3), (nbody, 4) frames of the bodies in their parents' frames -> in the world's
+        (MJX's forward `body_tree` of `parent frame . local frame`), by pointer jumping: after
+        round k a tree body holds its frame in its 2^(k+1)-th ancestor's, so ceil(log2(depth))
+        rounds of one gather and one composition each, where MJX takes one step per level. A
+        leaf's frame is its local one (its parent is the world). The world's local frame must
+        be the identity (MJX's body_pos and body_quat of body 0 are)."""
+        pos, quat = local_pos[self.tree_body], local_quat[self.tree_body]
+        for up in self.jumps:
+            pos, quat = pos[up] + jax.vmap(mjx_math.rotate)(pos, quat[up]), jax.vmap(mjx_math.quat_mul)(quat[up], quat)
+        return local_pos.at[self.tree_body].set(pos), local_quat.at[self.tree_body].set(quat)
 
     def subtree_sum(self, x: jax.Array) -> jax.Array:
         """(nbody, ...) -> the sum of x over each body's subtree (MJX's reverse `body_tree` of
@@ -62,7 +79,7 @@ class TreeSums(NamedTuple):
         return jnp.zeros_like(per_dof).at[self.tree_dof].set(tree)
 
 
-def tree_sums(mj_model: mujoco.MjModel) -> TreeSums:
+def tree_passes(mj_model: mujoco.MjModel) -> TreePasses:
     """The split of `mj_model`'s bodies into leaves and tree, and the tree's sum matrices.
 
     `dof_before` is MuJoCo's `mj_comVel` order: a dof's cdof_dot crosses the body's velocity
@@ -101,4 +118,14 @@ def tree_sums(mj_model: mujoco.MjModel) -> TreeSums:
             dof_before[i, dpos[j]] = 1.0
             j = m.dof_parentid[j]
     leaf_dof = np.where(m.body_dofnum[leaf_body] > 0, m.body_dofadr[leaf_body], -1)
-    return TreeSums(tree_body, leaf_body, leaf_dof, subtree, tree_dof, body_dof, dof_before)
+    up = pos[parent[tree_body]]  # the parent's tree position (the world's own: 0)
+    up[0] = 0
+    depth = np.zeros(tree_body.size, int)
+    for i in range(1, tree_body.size):  # tree_body is in body order: a parent comes first
+        depth[i] = depth[up[i]] + 1
+    jumps = []  # a depth-1 body's frame is in the world's already: ceil(log2(depth)) rounds
+    while (1 << len(jumps)) < depth.max():
+        jumps.append(up)
+        up = up[up]
+    return TreePasses(tree_body, leaf_body, leaf_dof, subtree, tree_dof, body_dof, dof_before,
+                      np.array(jumps, np.int64).reshape(-1, tree_body.size), parent)
