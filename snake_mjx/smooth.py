@@ -1,23 +1,30 @@
 """The smooth (constraint-free) part of the soft floor's step: `mjx.forward` up to the
-constraint solve, as MJX 3.17.0 does it, except for two terms (and the constraint rows, which
-`snake_mjx.arrow` builds in the arrow split).
+constraint solve, as MJX 3.17.0 does it, except for how three things are computed (and the
+constraint rows, which `snake_mjx.arrow` builds in the arrow split). The values are MJX's to
+float round-off (tests/test_newton.py, tests/test_treepass.py).
 
-Why, the applied forces: `mjx.fwd_acceleration` turns the bodies' applied forces (`xfrc_applied`)
-into generalised forces by building an (nv, 3) Jacobian pair per body, each behind its own tree
-scan, and summing them: on the soft floor, 570 bodies x 574 dofs, 6.2 ms of a CPU step that the
-arrow solve had cut to ~43 ms (batch 4, cap 256), for a force that is zero outside tests.
-`xfrc_qfrc` gives the same generalised force in one pass up the tree (docs/benchmarks.md,
-session 11).
+- The tree passes. MJX walks the body tree one depth level at a time in seven passes (the poses,
+  subtree centres of mass, composite inertias, velocities, accelerations, forces, applied
+  forces); `body_kinematics`, `com_pos`, `crb`, `com_vel`, `rne` and `xfrc_qfrc` take them from
+  `snake_mjx.treepass` (pointer jumping for the poses, 0/1 products for the sums).
+- The applied forces: `mjx.fwd_acceleration` turns the bodies' applied forces (`xfrc_applied`)
+  into generalised forces by building an (nv, 3) Jacobian pair per body, each behind its own tree
+  scan (on the soft floor 570 bodies x 574 dofs, 6.2 ms of a CPU step in session 11), for a force
+  that is zero outside tests; `xfrc_qfrc` sums it over the subtrees once.
+- qacc_smooth = M^-1 qfrc_smooth: MJX factorises M through the tree (`factor_m`, in
+  `fwd_position`) and back-substitutes (`solve_m`), each a sequence of passes over the robot's
+  20 dof levels (on the CPU 167 and 189 thunks alone, batch 4); M is block diagonal in the arrow
+  split, so `arrow.solve_mass` does it with one dense 34 x 34 Cholesky, as the arrow Euler update
+  does. MJX's qLD is never formed.
 
-Why, qacc_smooth = M^-1 qfrc_smooth: MJX factorises M through the tree (`factor_m`, in
-`fwd_position`) and back-substitutes (`solve_m`), each a sequence of passes over the tree's 20
-dof levels, a few small kernels a level (on the CPU 167 and 189 thunks alone, batch 4); M is block
-diagonal in the arrow split, so `arrow.solve_mass` does it with one dense 34 x 34 Cholesky, as the
-arrow Euler update already did (session 21). MJX's qLD is then never formed.
+Why: a GPU step is bound by its count of small kernels (docs/benchmarks.md, session 15: ~1,100
+of ~4 us at batch 256), and a pass per tree level costs a few kernels a level. On the CPU (batch
+4, cap 256, exact line search) these took the step from 2,019 to 1,300 thunks (session 21).
 
 Used by the arrow step (`snake_mjx.newton.step`); MJX's own `mjx.step` (hard floor, dense Newton,
 CG) is untouched.
 """
+
 from __future__ import annotations
 
 import jax

@@ -35,8 +35,12 @@ MIXED = """
         <geom type="sphere" size="0.05" mass="0.5"/>
       </body>
     </body>
-    <body name="slider" pos="1 0 0"><joint type="slide" axis="0 0 1"/><geom type="sphere" size="0.1" mass="2"/></body>
-    <body name="pin" pos="0 1 0"><joint type="hinge" axis="1 0 0"/><geom type="capsule" size="0.02 0.1" mass="0.3"/></body>
+    <body name="slider" pos="1 0 0">
+      <joint type="slide" axis="0 0 1"/><geom type="sphere" size="0.1" mass="2"/>
+    </body>
+    <body name="pin" pos="0 1 0">
+      <joint type="hinge" axis="1 0 0"/><geom type="capsule" size="0.02 0.1" mass="0.3"/>
+    </body>
     <body name="fixed" pos="0 -1 0"><geom type="box" size="0.1 0.1 0.1" mass="1"/></body>
   </worldbody>
 </mujoco>
@@ -44,7 +48,8 @@ MIXED = """
 
 FIELDS = {  # MJX's function, ours, the fields they set
     "kinematics": (mjx.kinematics, smooth.body_kinematics,
-                   ("qpos", "xanchor", "xaxis", "xpos", "xquat", "xmat", "xipos", "ximat", "geom_xpos", "geom_xmat", "site_xpos", "site_xmat")),
+                   ("qpos", "xanchor", "xaxis", "xpos", "xquat", "xmat", "xipos", "ximat", "geom_xpos",
+                    "geom_xmat", "site_xpos", "site_xmat")),
     "com_pos": (mjx.com_pos, smooth.com_pos, ("subtree_com", "_impl.cinert", "cdof")),
     "crb": (mjx.crb, smooth.crb, ("_impl.crb", "_impl.M")),
     "com_vel": (mjx.com_vel, smooth.com_vel, ("cvel", "cdof_dot")),
@@ -59,9 +64,9 @@ def _field(d, path):
 
 
 def _compare(m, d, tree):
-    """Each function of FIELDS from MJX's inputs (d after MJX's kinematics and the stages before
-    it), ours against MJX's."""
-    stages = {"kinematics": lambda m, d: d, "com_pos": lambda m, d: mjx.kinematics(m, d), "crb": lambda m, d: mjx.com_pos(m, mjx.kinematics(m, d)),
+    """Each function of FIELDS, ours against MJX's, on the output of MJX's stages before it."""
+    stages = {"kinematics": lambda m, d: d, "com_pos": mjx.kinematics,
+              "crb": lambda m, d: mjx.com_pos(m, mjx.kinematics(m, d)),
               "com_vel": mjx.fwd_position, "fwd_velocity": mjx.fwd_position}
     for name, (theirs, ours, fields) in FIELDS.items():
         before = jax.jit(stages[name])(m, d)
