@@ -149,7 +149,9 @@ case "$stage" in
     # loop; 891 -> 218 of the soft step's 2,802 thunks on the CPU) on any card: the step at 256
     # under each line search, the exact step's device trace (its kernel count against session
     # 15's 1,110), and the 256 soft rollouts of T = 30 s with it at dt 2 and 8 ms beside MJX's
-    # zoom at dt 2 ms (session 15 on an H200: 64.5 s), gated
+    # zoom at dt 2 ms (session 15 on an H200: 64.5 s) and 8 ms, gated. Since session 21 every row
+    # also has the tree passes of snake_mjx/treepass.py and M^-1 in the arrow split (2,019 ->
+    # 1,300 CPU thunks with the exact search).
     a="--max-contact-points 256 --newton-hessian arrow"
     r="--rollouts 256 --duration 30 --batches ''"
     rows=(
@@ -159,6 +161,7 @@ case "$stage" in
       "soft_rollouts256_exact|$a --line-search exact $r|"
       "soft_rollouts256_exact_dt8ms|$a --line-search exact --timestep 0.008 $r|"
       "soft_rollouts256|$a $r|"
+      "soft_rollouts256_dt8ms|$a --timestep 0.008 $r|"
     )
     gated "${rows[@]}"
     rm -rf $OUT/trace ;;
