@@ -43,7 +43,7 @@ class ArrowLayout(NamedTuple):
     block_diag_adr: np.ndarray  # (nb,) address of each block dof's diagonal entry of M
     body_robot_mask: np.ndarray  # (nbody, nr) bool: robot dof j moves body b
     body_block: np.ndarray  # (nbody,) index into block_dof of the body's dof, -1 if not a block
-    tree: TreePasses  # the body tree's sums (the blocks are leaves): the smooth step's tree passes
+    tree: TreePasses  # the body tree's passes (the blocks are leaves): snake_mjx.treepass
 
     def assemble(self, robot_part: jax.Array, block_part: jax.Array) -> jax.Array:
         """The (nv,) vector with these values at the robot and at the block dofs."""

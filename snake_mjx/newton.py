@@ -36,7 +36,6 @@ import mujoco
 from mujoco import mjx
 from mujoco.mjx._src import forward as mjx_forward
 from mujoco.mjx._src import solver as mjx_solver
-from mujoco.mjx._src import support
 from mujoco.mjx._src.types import DisableBit
 
 from snake_mjx.arrow import ArrowJacobian, ArrowLayout, RowBlocks, mass_parts, solve_mass
@@ -120,8 +119,8 @@ def solve(m: mjx.Model, d: mjx.Data, arrow: ArrowLayout, rows: RowBlocks,
           loop: str = "while", line_search: str = "zoom") -> mjx.Data:
     """`mjx._src.solver.solve` for Newton with pyramidal cones, the search direction from
     `arrow_hessian_solve` (MJX 3.17.0's loop, warm start and stopping rule, unchanged; the
-    chosen warm start's context is kept, not created again), the
-    constraint Jacobian the `rows` of `arrow.constraint_rows` (d's own efc_J is not read).
+    chosen warm start's context is kept, not created again), the constraint Jacobian the
+    `rows` of `arrow.constraint_rows` (d's own efc_J is not read).
     `loop` (SimConfig.solver_loop): "while" keeps MJX's loops; "unrolled_linesearch" traces each
     line search's zoom steps, "unrolled" also the Newton iterations, as straight-line masked
     copies (`_masked_loop`): the same iterates, a loop-free program. `line_search`

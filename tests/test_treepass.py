@@ -6,7 +6,6 @@ leaf and leaves with and without a dof; and on the soft floor's pressed state (t
 import jax
 import mujoco
 import numpy as np
-import pytest
 from mujoco import mjx
 
 from snake_mjx import smooth
