@@ -169,9 +169,11 @@ def solve(m: mjx.Model, d: mjx.Data, arrow: ArrowLayout, rows: RowBlocks,
             ctx = _masked_loop(cond, body, ctx, m.opt.iterations)
         else:
             ctx = jax.lax.while_loop(cond, body, ctx)
+    # solver_niter (MJX's own solve leaves it 0) as Data holds it: the loop's count is a weakly
+    # typed int, and a state whose types change between calls recompiles a jitted chunk
+    niter = jax.lax.convert_element_type(ctx.solver_niter, d_full._impl.solver_niter.dtype)
     return d_full.tree_replace({"qfrc_constraint": ctx.qfrc_constraint, "qacc": ctx.qacc,
-                                "_impl.efc_force": ctx.efc_force,
-                                "_impl.solver_niter": ctx.solver_niter})  # MJX's own leaves it 0
+                                "_impl.efc_force": ctx.efc_force, "_impl.solver_niter": niter})
 
 
 def euler(m: mjx.Model, d: mjx.Data, arrow: ArrowLayout) -> mjx.Data:
