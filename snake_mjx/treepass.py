@@ -30,7 +30,7 @@ from mujoco.mjx._src import math as mjx_math
 
 
 class TreePasses(NamedTuple):
-    """Static index arrays and 0/1 matrices (numpy) for the tree's sums (module doc)."""
+    """Static index arrays and 0/1 matrices (numpy) for the tree's passes (module doc)."""
 
     tree_body: np.ndarray  # (nt,) the bodies that are not leaves, the world (0) first
     leaf_body: np.ndarray  # (nl,) world children without children and with at most one dof
@@ -39,7 +39,7 @@ class TreePasses(NamedTuple):
     tree_dof: np.ndarray  # (ndt,) the dofs of the tree's bodies
     body_dof: np.ndarray  # (nt, ndt): tree dof j moves tree body i (a dof of it or of an ancestor)
     dof_before: np.ndarray  # (ndt, ndt): tree dof j is in the velocity that dof i's cdof_dot crosses
-    jumps: np.ndarray  # (rounds, nt): jumps[k, i] the tree position of body i's 2^k-th ancestor (the world at most)
+    jumps: np.ndarray  # (rounds, nt): the tree position of body i's 2^k-th ancestor (at most the world)
     parent: np.ndarray  # (nbody,) body_parentid
 
     def compose(self, local_pos: jax.Array, local_quat: jax.Array) -> tuple[jax.Array, jax.Array]:
@@ -51,7 +51,8 @@ class TreePasses(NamedTuple):
         be the identity (MJX's body_pos and body_quat of body 0 are)."""
         pos, quat = local_pos[self.tree_body], local_quat[self.tree_body]
         for up in self.jumps:
-            pos, quat = pos[up] + jax.vmap(mjx_math.rotate)(pos, quat[up]), jax.vmap(mjx_math.quat_mul)(quat[up], quat)
+            pos = pos[up] + jax.vmap(mjx_math.rotate)(pos, quat[up])
+            quat = jax.vmap(mjx_math.quat_mul)(quat[up], quat)
         return local_pos.at[self.tree_body].set(pos), local_quat.at[self.tree_body].set(quat)
 
     def subtree_sum(self, x: jax.Array) -> jax.Array:
