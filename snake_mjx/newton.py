@@ -159,8 +159,7 @@ def solve(m: mjx.Model, d: mjx.Data, arrow: ArrowLayout, rows: RowBlocks,
         warm = Context.create(m, d.replace(qacc=d.qacc_warmstart), grad=False)
         use_warm = warm.cost < ctx.cost
         ctx = jax.tree.map(lambda w, s: jnp.where(use_warm, w, s), warm, ctx)
-    d = d.replace(qacc=ctx.qacc)
-    ctx = update_gradient(m, d, ctx, arrow, rows)
+    ctx = update_gradient(m, d, ctx, arrow, rows)  # d.qacc is read by Context.create alone
     ctx = ctx.replace(search=-ctx.Mgrad)
     with _unrolled_linesearch() if loop != "while" else contextlib.nullcontext():
         if m.opt.iterations == 1:

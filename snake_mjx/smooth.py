@@ -105,7 +105,7 @@ def body_kinematics(m: mjx.Model, d: mjx.Data, tree: TreePasses) -> mjx.Data:
     qpos, anchor, axis, pos, quat = mjx_scan.flat(m, _local_frame, "jjjqqbb", "qjjbb", m.jnt_type, m.jnt_pos,
                                                   m.jnt_axis, d.qpos, m.qpos0, m.body_pos, m.body_quat)
     xpos, xquat = tree.compose(pos, quat)
-    parent = np.asarray(tree.parent)[np.asarray(m.jnt_bodyid)]
+    parent = np.asarray(m.body_parentid)[np.asarray(m.jnt_bodyid)]
     xanchor = xpos[parent] + jax.vmap(mjx_math.rotate)(anchor, xquat[parent])
     xaxis = jax.vmap(mjx_math.rotate)(axis, xquat[parent])
     xmat = jax.vmap(mjx_math.quat_to_mat)(xquat)

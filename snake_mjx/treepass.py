@@ -40,7 +40,6 @@ class TreePasses(NamedTuple):
     body_dof: np.ndarray  # (nt, ndt): tree dof j moves tree body i (a dof of it or of an ancestor)
     dof_before: np.ndarray  # (ndt, ndt): tree dof j is in the velocity that dof i's cdof_dot crosses
     jumps: np.ndarray  # (rounds, nt): the tree position of body i's 2^k-th ancestor (at most the world)
-    parent: np.ndarray  # (nbody,) body_parentid
 
     def compose(self, local_pos: jax.Array, local_quat: jax.Array) -> tuple[jax.Array, jax.Array]:
         """(nbody, 3), (nbody, 4) frames of the bodies in their parents' frames -> in the world's
@@ -129,4 +128,4 @@ def tree_passes(mj_model: mujoco.MjModel) -> TreePasses:
         jumps.append(up)
         up = up[up]
     return TreePasses(tree_body, leaf_body, leaf_dof, subtree, tree_dof, body_dof, dof_before,
-                      np.array(jumps, np.int64).reshape(-1, tree_body.size), parent)
+                      np.array(jumps, np.int64).reshape(-1, tree_body.size))
