@@ -151,7 +151,10 @@ case "$stage" in
     # 15's 1,110), and the 256 soft rollouts of T = 30 s with it at dt 2 and 8 ms beside MJX's
     # zoom at dt 2 ms (session 15 on an H200: 64.5 s) and 8 ms, gated. Since session 21 every row
     # also has the tree passes of snake_mjx/treepass.py and M^-1 in the arrow split (2,019 ->
-    # 1,300 CPU thunks with the exact search).
+    # 1,300 CPU thunks with the exact search). Session 22 adds the exact search under
+    # solver_loop "unrolled": with the line search loop-free, the Newton loop is the step's last
+    # while loop (a host round trip per iteration on the GPU), and its 4-iteration cap binds in
+    # every batch step on the CPU, so the masked copies cost no extra iterations.
     a="--max-contact-points 256 --newton-hessian arrow"
     r="--rollouts 256 --duration 30 --batches ''"
     rows=(
@@ -162,6 +165,8 @@ case "$stage" in
       "soft_rollouts256_exact_dt8ms|$a --line-search exact --timestep 0.008 $r|"
       "soft_rollouts256|$a $r|"
       "soft_rollouts256_dt8ms|$a --timestep 0.008 $r|"
+      "soft_b256_exact_unrolled|$a --line-search exact --solver-loop unrolled --batches 256|"
+      "soft_rollouts256_exact_unrolled_dt8ms|$a --line-search exact --solver-loop unrolled --timestep 0.008 $r|"
     )
     gated "${rows[@]}"
     rm -rf $OUT/trace ;;
