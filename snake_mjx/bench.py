@@ -188,7 +188,7 @@ def bench_mjx(floor: str, batch: int, steps: int, solver: str = "CG", gate: Timi
         pool = {"pool_overflow_max": int(jnp.max(state.pool.overflow)),
                 "entered_in_contact_mean": float(jnp.mean(state.pool.entered_in_contact))}
     mem = _peak_bytes()
-    return {"engine": "mjx", "floor": floor, "batch": batch, "steps": steps, **_levers(cfg),
+    return {"engine": "mjx", "floor": floor, "batch": batch, "steps": steps, **_levers(sim.cfg),
             "nv": int(sim.mj_model.nv), "nefc": int(state.data._impl.efc_J.shape[-2]),
             "compile_s": compile_s, "first_run_s": first_run_s,
             "first_call_s": compile_s + first_run_s, "run_s": run_s, "env_steps_per_s": batch * steps / run_s,
@@ -223,7 +223,7 @@ def bench_rollout(floor: str, population: int, duration: float, solver: str = "N
         run_s = time.perf_counter() - t0
     mem = _peak_bytes()
     n_steps = ro.n_steps + ro.n_settle
-    return {"engine": "mjx-rollout", "floor": floor, **_levers(cfg), "population": population,
+    return {"engine": "mjx-rollout", "floor": floor, **_levers(sim.cfg), "population": population,
             "duration": duration, "first_call_s": first, "generation_s": run_s,
             "rollouts_per_s": population / run_s, "step_latency_ms": run_s / n_steps * 1e3,
             "peak_bytes": mem, "diverged": int(jnp.sum(score.diverged)),
@@ -356,7 +356,7 @@ def bench_profile(floor: str, batch: int, steps: int, solver: str = "Newton", on
     jac_rows0 = _rows_placeholder(sim, mx, state)
     rows, programs = [], []  # programs compiled so far; rows[i] times programs[i]
     result = {"engine": "mjx-profile", "floor": floor, "batch": batch, "steps": steps,
-              **_levers(cfg), "stages": rows}
+              **_levers(sim.cfg), "stages": rows}
 
     def time_compiled():  # time every compiled prefix not yet timed, in order
         for program in programs[len(rows):]:
@@ -408,7 +408,7 @@ def bench_trace(floor: str, batch: int, steps: int, trace_dir: str, solver: str 
     print(f"# trace {floor} batch {batch}: compiled in {compile_s:.1f} s", flush=True)
     with gate.timing():
         result = trace_program(compiled, ((state, jac_rows0),), steps, trace_dir, scopes)
-    return {"engine": "mjx-trace", "floor": floor, "batch": batch, "steps": steps, **_levers(cfg),
+    return {"engine": "mjx-trace", "floor": floor, "batch": batch, "steps": steps, **_levers(sim.cfg),
             "compile_s": compile_s, **result}
 
 

@@ -161,6 +161,13 @@ class FloorConfig:
 
 SOLVER_LOOPS = ("while", "unrolled_linesearch", "unrolled")  # SimConfig.solver_loop, newton.solve
 LINE_SEARCHES = ("zoom", "exact")  # SimConfig.line_search: MJX's zoom, or linesearch.exact_linesearch
+# What SimConfig's "auto" solver_loop and line_search become on each JAX backend: the fastest
+# measured there, the same Newton iterates either way (tests/test_newton.py). On an H200 the soft
+# step at batch 256 took 4.23 ms with MJX's loops, 4.05 with the exact line search, 3.56 with it
+# unrolled (session 22, docs/benchmarks.md); on the CPU MJX's own are the faster (sessions 16,
+# 21). A backend not named keeps MJX's own.
+AUTO_SOLVE = {"gpu": {"solver_loop": "unrolled", "line_search": "exact"}}
+MJX_SOLVE = {"solver_loop": "while", "line_search": "zoom"}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -189,12 +196,15 @@ class SimConfig:
     # How the arrow solve's loops are traced (newton.solve): "while" as MJX (a while loop over the
     # Newton iterations, a scan over each line search's zoom steps); "unrolled_linesearch" and
     # "unrolled" trace those loops as straight-line masked copies: the same iterates, a loop-free
-    # program for XLA to fuse (a speed lever for the GPU; on the CPU it is slower, docs/benchmarks.md).
-    solver_loop: str = "while"
+    # program for XLA to fuse (faster on the GPU, slower on the CPU, docs/benchmarks.md). "auto"
+    # is the backend's fastest (AUTO_SOLVE: unrolled on the GPU, while elsewhere), chosen when a
+    # Simulator is built (`resolved`). Runs saved before session 22 ran "while" (LEGACY_VALUES).
+    solver_loop: str = "auto"
     # The arrow solve's line search (newton.solve): "zoom" is MJX's (up to ls_iterations zoom steps
     # in a scan, 75% of the soft step's solver thunks on the CPU); "exact" finds the line's
-    # minimum in one sort of the rows' breakpoints, loop-free (snake_mjx/linesearch.py).
-    line_search: str = "zoom"
+    # minimum in one sort of the rows' breakpoints, loop-free (snake_mjx/linesearch.py). "auto":
+    # exact on the GPU, zoom elsewhere (AUTO_SOLVE). Runs saved before session 22 ran "zoom".
+    line_search: str = "auto"
     # 0 disables MJX's contact cap (every pair's contact is kept). A cap keeps the deepest contacts
     # of a condim group, the ground plane's included: below the number pressing at once it drops
     # support (160: a straight robot at rest sinks 50% deeper at 8.75e3 Pa and into the ground at
@@ -211,10 +221,17 @@ class SimConfig:
             raise ValueError(f"cone must be pyramidal or elliptic, got {self.cone!r}")
         if self.newton_hessian not in ("dense", "arrow"):
             raise ValueError(f"newton_hessian must be dense or arrow, got {self.newton_hessian!r}")
-        if self.solver_loop not in SOLVER_LOOPS:
-            raise ValueError(f"solver_loop must be one of {SOLVER_LOOPS}, got {self.solver_loop!r}")
-        if self.line_search not in LINE_SEARCHES:
-            raise ValueError(f"line_search must be one of {LINE_SEARCHES}, got {self.line_search!r}")
+        if self.solver_loop not in ("auto",) + SOLVER_LOOPS:
+            raise ValueError(f"solver_loop must be auto or one of {SOLVER_LOOPS}, got {self.solver_loop!r}")
+        if self.line_search not in ("auto",) + LINE_SEARCHES:
+            raise ValueError(f"line_search must be auto or one of {LINE_SEARCHES}, got {self.line_search!r}")
+
+    def resolved(self, backend: str) -> "SimConfig":
+        """This config with "auto" solver_loop and line_search replaced by what `backend` (a JAX
+        backend name: "gpu", "cpu", ...) runs fastest (AUTO_SOLVE; MJX's own loops elsewhere);
+        explicit choices are kept."""
+        choice = AUTO_SOLVE.get(backend, MJX_SOLVE)
+        return dataclasses.replace(self, **{k: v for k, v in choice.items() if getattr(self, k) == "auto"})
 
     def uses_arrow(self, has_blocks: bool) -> bool:
         """Whether a step of this floor runs newton.py's arrow solve (Newton, pyramidal, blocks)."""

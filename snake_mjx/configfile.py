@@ -22,6 +22,8 @@ RESOLVED_HEADER = "# snake_mjx search configuration (every value resolved)"
 # Fields added after saved (resolved) configs existed, with the value all of those ran with.
 LEGACY_VALUES = {
     ("sim", "newton_hessian"): "dense",  # session 10: the default became "arrow" (newton.py)
+    ("sim", "solver_loop"): "while",  # session 22: the default became "auto" (config.AUTO_SOLVE)
+    ("sim", "line_search"): "zoom",  # session 22: likewise
 }
 
 

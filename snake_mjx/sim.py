@@ -8,6 +8,7 @@ through `model_for(params)`, a pure function, so a batch can hold many floors in
 
 from __future__ import annotations
 
+import dataclasses
 import warnings
 from typing import NamedTuple, Optional
 
@@ -50,6 +51,8 @@ class Simulator:
                 "block contacts fail the fidelity check against plain MuJoCo at 2 ms (in 2 s of "
                 "sidewinding the COM leaves its path by 5% of the length at 8 ms, 24% at 12 ms, 81% "
                 "at 16 ms; experiments/results/lever_fidelity.json).", UserWarning, stacklevel=2)
+        # "auto" solver choices become the backend's (config.AUTO_SOLVE), so that cfg says what runs
+        cfg = dataclasses.replace(cfg, sim=cfg.sim.resolved(jax.default_backend()))
         self.cfg = cfg
         self.mj_model, self.layout = build_model(cfg)
         self.mx = mjx.put_model(self.mj_model, impl="jax")

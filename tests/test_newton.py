@@ -222,6 +222,23 @@ def test_arrow_runs_only_where_it_applies():
         SimConfig(line_search="bisect")
 
 
+def test_auto_solver_choices_follow_the_backend(pressed):
+    """"auto" (the default) runs the unrolled loop and the exact line search on the GPU, where
+    they were measured fastest, and MJX's own loops elsewhere; explicit choices stay; the
+    Simulator holds the choices that run (the tests' CPU: MJX's)."""
+    auto = SimConfig()
+    assert (auto.solver_loop, auto.line_search) == ("auto", "auto")
+    gpu, cpu, tpu = (auto.resolved(b) for b in ("gpu", "cpu", "tpu"))
+    assert (gpu.solver_loop, gpu.line_search) == ("unrolled", "exact")
+    assert (cpu.solver_loop, cpu.line_search) == ("while", "zoom") == (tpu.solver_loop, tpu.line_search)
+    assert SimConfig(line_search="exact").resolved("cpu").line_search == "exact"
+    assert SimConfig(solver_loop="while").resolved("gpu").solver_loop == "while"
+    sim = pressed[0]
+    assert (sim.cfg.sim.solver_loop, sim.cfg.sim.line_search) == ("while", "zoom")
+    with pytest.raises(ValueError, match="loop"):  # the solve itself takes resolved choices only
+        newton.solve(None, None, None, None, "auto")
+
+
 def test_masked_loop_runs_a_batched_while_loop_exactly():
     """`newton._masked_loop` (solver_loop = "unrolled") against `lax.while_loop` under `vmap`:
     members that stop before the first iteration, after some, and at the cap give the same

@@ -161,14 +161,16 @@ def test_config_file_round_trip_and_errors():
         loads("[ga]\npopulation = 3.5\n")
 
 
-def test_saved_config_from_before_a_new_field_keeps_its_old_value():
-    """A run saved before `sim.newton_hessian` existed ran MJX's dense solve and must resume with
-    it; a hand-written config without the key gets the new default."""
-    old_text = "\n".join(line for line in dumps(SearchConfig()).splitlines()
-                         if not line.startswith("newton_hessian"))
-    assert loads(old_text).sim.newton_hessian == "dense"
-    assert loads("[sim]\niterations = 4\n").sim.newton_hessian == "arrow"
-    assert loads(dumps(SearchConfig())).sim.newton_hessian == "arrow"
+@pytest.mark.parametrize("key, old, new", [("newton_hessian", "dense", "arrow"),
+                                           ("solver_loop", "while", "auto"), ("line_search", "zoom", "auto")])
+def test_saved_config_from_before_a_new_field_keeps_its_old_value(key, old, new):
+    """A run saved before `sim.newton_hessian` existed ran MJX's dense solve, and one saved before
+    the solver choices became "auto" ran MJX's loops: each must resume with what it ran; a
+    hand-written config without the key gets the new default."""
+    old_text = "\n".join(line for line in dumps(SearchConfig()).splitlines() if not line.startswith(key))
+    assert getattr(loads(old_text).sim, key) == old
+    assert getattr(loads("[sim]\niterations = 4\n").sim, key) == new
+    assert getattr(loads(dumps(SearchConfig())).sim, key) == new
 
 
 @pytest.mark.parametrize("path", sorted((Path(__file__).parents[1] / "experiments" / "configs").glob("*.toml")),
