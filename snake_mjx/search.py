@@ -144,8 +144,8 @@ class Search:
         total = cfg.ga.generations
         devices = jax.devices()
         where = f"{devices[0]}" + (f" and {len(devices) - 1} more devices" if len(devices) > 1 else "")
-        solve = cfg.sim.resolved(jax.default_backend())  # what "auto" solver choices run here
-        solve = (f", Newton loop {solve.solver_loop}, line search {solve.line_search}"
+        runs = cfg.sim.resolved(jax.default_backend())  # what "auto" solver choices run here
+        solve = (f", Newton loop {runs.solver_loop}, line search {runs.line_search}"
                  if cfg.sim.uses_arrow(cfg.floor.kind == "soft") else "")
         self.log(f"search: {len(self.seeds)} run(s) x {cfg.ga.population} individuals on the "
                  f"{cfg.floor.kind} floor, T = {cfg.objective.duration:g} s, generations "
