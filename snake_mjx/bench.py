@@ -490,6 +490,11 @@ def print_trace(r: dict) -> None:
           f"{r['kernels_per_step']:.0f} kernels a step")
     for st in r["stages"]:
         print(f"trace       {st['stage']:36} {st['kernel_ms']:8.3f} ms {st['kernels']:8.1f} kernels", flush=True)
+    heavy = sorted(((op, st["stage"]) for st in r["stages"] for op in st.get("ops", [])),
+                   key=lambda o: -o[0]["kernel_ms"])[:12]
+    for op, stage in heavy:  # the costliest operations of the step, whatever their stage
+        print(f"trace heavy {op['kernel_ms']:8.3f} ms {op['kernels']:5.1f}x {op['kind'][:60]:60} "
+              f"[{stage.strip()}] {op['op_name'][-70:]}", flush=True)
 
 
 def main(argv=None) -> None:

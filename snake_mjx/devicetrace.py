@@ -37,6 +37,16 @@ def hlo_op_names(hlo_text: str) -> dict[str, str]:
     return dict(_INSTRUCTION.findall(hlo_text))
 
 
+# an HLO instruction's name, result shape and opcode: `%copy.3 = f32[256,574]{1,0} copy(...`
+_SHAPE_OPCODE = re.compile(r"^\s*(?:ROOT\s+)?%?([\w.\-]+)\s*=\s*(.+?)\s+([\w\-]+)\(", re.MULTILINE)
+
+
+def hlo_kinds(hlo_text: str) -> dict[str, str]:
+    """{HLO instruction name: "opcode shape"} for every instruction of a compiled module's text:
+    what an operation is where its metadata names no JAX op (XLA's own copies, say)."""
+    return {name: f"{opcode} {shape}" for name, shape, opcode in _SHAPE_OPCODE.findall(hlo_text)}
+
+
 @dataclass(frozen=True)
 class DeviceOp:
     """One device operation in a trace: the HLO instruction its annotation names, the HLO
@@ -126,33 +136,48 @@ def busy_ns(ops: list[DeviceOp]) -> float:
 
 
 def attribute(ops: list[DeviceOp], op_names: dict[str, str], scopes: dict[str, str],
-              steps: int, wall_s: float) -> dict:
+              steps: int, wall_s: float, kinds: dict[str, str] | None = None, top: int = 0) -> dict:
     """Per step: each stage's kernel time (ms) and kernel count, from `scopes` {scope name found
     in an op_name: stage label} (of nested scopes the innermost, the one named last in the
     op_name; the rest is `OTHER`), the busy time of all operations, the wall time, and the idle
-    time between them."""
+    time between them. With `top`, also each stage's `top` costliest HLO operations (`"ops"`:
+    name, what it is from `kinds` (`hlo_kinds`), its op_name's last 120 characters, time and
+    count per step), so that a trace's heavy kernels can be named after the trace is gone."""
     stages = {label: {"stage": label, "kernel_ms": 0.0, "kernels": 0.0} for label in scopes.values()}
     stages[OTHER] = {"stage": OTHER, "kernel_ms": 0.0, "kernels": 0.0}
+    per_op: dict[tuple[str, str], list] = {}  # (stage, HLO op) -> [ms, count] per step
     for op in ops:
+        hlo_op = op.hlo_op if op.hlo_op in op_names or not op.kernel_op else op.kernel_op
         op_name = op_names.get(op.hlo_op) or op_names.get(op.kernel_op, "")
         found = [(op_name.rfind(scope), lab) for scope, lab in scopes.items() if scope in op_name]
         label = max(found)[1] if found else OTHER
         stages[label]["kernel_ms"] += op.duration_ns / 1e6 / steps
         stages[label]["kernels"] += 1 / steps
+        cost = per_op.setdefault((label, hlo_op), [0.0, 0.0])
+        cost[0] += op.duration_ns / 1e6 / steps
+        cost[1] += 1 / steps
     for st in stages.values():  # per-step sums of many events: round off the float dust
         st["kernel_ms"], st["kernels"] = round(st["kernel_ms"], 6), round(st["kernels"], 3)
+        if top:
+            heavy = sorted(((c, name) for (lab, name), c in per_op.items() if lab == st["stage"]),
+                           key=lambda cn: -cn[0][0])[:top]
+            st["ops"] = [{"op": name, "kind": (kinds or {}).get(name, ""),
+                          "op_name": op_names.get(name, "")[-120:], "kernel_ms": round(ms, 6),
+                          "kernels": round(n, 3)} for (ms, n), name in heavy]
     busy_ms = busy_ns(ops) / 1e6 / steps
     wall_ms = wall_s * 1e3 / steps
     return {"stages": list(stages.values()), "kernels_per_step": len(ops) / steps,
             "busy_ms": busy_ms, "wall_ms": wall_ms, "idle_ms": wall_ms - busy_ms}
 
 
-def trace_program(compiled, args: tuple, steps: int, trace_dir: str | Path, scopes: dict[str, str]) -> dict:
+def trace_program(compiled, args: tuple, steps: int, trace_dir: str | Path, scopes: dict[str, str],
+                  top: int = 8) -> dict:
     """Run a compiled program (`jax.jit(f).lower(*args).compile()`, `steps` repetitions of what is
     measured) once to warm it, once timed alone (`untraced_wall_ms`: the profiler's own cost per
     event is not in it), then once under the profiler, and attribute that run's device time
     (`attribute`; its wall, busy and idle times are the traced run's). The trace stays in
-    `trace_dir` (TensorBoard / Perfetto can open it)."""
+    `trace_dir` (TensorBoard / Perfetto can open it); each stage keeps its `top` costliest
+    operations."""
     import time
 
     import jax
@@ -169,5 +194,6 @@ def trace_program(compiled, args: tuple, steps: int, trace_dir: str | Path, scop
     jax.profiler.stop_trace()
     path = max(trace_dir.glob("**/*.xplane.pb"), key=lambda p: p.stat().st_mtime)
     ops, held = device_ops(path)
-    result = attribute(ops, hlo_op_names(compiled.as_text()), scopes, steps, wall_s)
+    text = compiled.as_text()
+    result = attribute(ops, hlo_op_names(text), scopes, steps, wall_s, hlo_kinds(text), top)
     return {**result, "untraced_wall_ms": untraced_ms, "trace": str(path), "trace_held": held}

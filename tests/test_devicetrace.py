@@ -44,6 +44,27 @@ def test_a_kernel_of_nested_scopes_goes_to_the_innermost():
     stages = {s["stage"]: s for s in devicetrace.attribute(ops, names, scopes, 1, 1e-6)["stages"]}
     assert [stages[k]["kernels"] for k in ("solver", "line search", OTHER)] == [1, 1, 1]
     assert stages["line search"]["kernel_ms"] == pytest.approx(1e-5)
+    assert "ops" not in stages["solver"]  # only asked for
+
+
+def test_each_stage_names_its_costliest_operations():
+    """`top`: a stage's heaviest HLO operations, summed over their events, with what they are
+    (`hlo_kinds`, also for an operation without metadata) and their op_name."""
+    text = ('  %fusion.1 = f32[256,34]{1,0} fusion(f32[4]{0} %p), kind=kLoop, calls=%f, '
+            'metadata={op_name="jit(run)/snake_stage_5/mul"}\n'
+            '  %copy.9 = (s32[], f32[256,574]{1,0}) copy(%t)\n'
+            '  ROOT %dot.2 = f32[4,4]{1,0} dot(%a, %b), metadata={op_name="jit(run)/snake_stage_5/dot_general"}\n')
+    kinds = devicetrace.hlo_kinds(text)
+    assert kinds == {"fusion.1": "fusion f32[256,34]{1,0}", "copy.9": "copy (s32[], f32[256,574]{1,0})",
+                     "dot.2": "dot f32[4,4]{1,0}"}
+    ops = [_op("fusion.1", 0, 10), _op("dot.2", 10, 30), _op("fusion.1", 40, 10), _op("copy.9", 50, 5)]
+    result = devicetrace.attribute(ops, devicetrace.hlo_op_names(text), {"snake_stage_5": "solver"},
+                                   2, 1e-6, kinds, top=1)
+    stages = {s["stage"]: s for s in result["stages"]}
+    assert stages["solver"]["ops"] == [{"op": "dot.2", "kind": "dot f32[4,4]{1,0}",
+                                        "op_name": "jit(run)/snake_stage_5/dot_general",
+                                        "kernel_ms": 1.5e-5, "kernels": 0.5}]
+    assert stages[OTHER]["ops"][0]["kind"] == "copy (s32[], f32[256,574]{1,0})"
 
 
 @pytest.fixture(scope="module")
@@ -75,6 +96,8 @@ def test_trace_attributes_each_stage_its_kernels(traced):
     assert 0 < result["busy_ms"] <= result["wall_ms"]
     assert result["untraced_wall_ms"] > 0
     assert result["kernels_per_step"] == pytest.approx(sum(s["kernels"] for s in result["stages"]))
+    assert any(op["kind"].startswith(("dot", "fusion", "custom-call")) for op in stages["big"]["ops"])
+    assert stages["big"]["ops"][0]["kernel_ms"] <= stages["big"]["kernel_ms"] + 1e-9
 
 
 def test_bench_trace_finds_every_stage_of_the_hard_step(tmp_path):
