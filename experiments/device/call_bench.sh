@@ -28,16 +28,22 @@
 #   loops:    the solver's loops traced as straight-line code (session 16, SimConfig.solver_loop):
 #             the soft step at 256 with MJX's loops, with each line search unrolled, with the
 #             Newton iterations unrolled too, and the unrolled step's device trace, gated.
-#   open:     target on an H100, loops on any other card (below; session 18), so that one
-#             call asked for without a kind answers what that card can answer.
+#   open:     target on an H100, now on any other card (below; session 18, now since session
+#             22), so that one call asked for without a kind answers what that card can answer.
 #   exact:    the exact line search (session 20) on any card: the step at 256 under MJX's zoom
 #             and under it, its device trace, and 256 soft rollouts of T = 30 s with it at dt 2
-#             and 8 ms beside the zoom's at dt 2 ms, gated.
+#             and 8 ms beside the zoom's at dt 2 ms, gated (session 22 ran four of its rows).
+#   now:      the package's defaults on any card (session 22): the step at 256, its trace with
+#             each stage's costliest operations, 256 soft rollouts of T = 30 s at dt 8 and 2 ms.
 # Since session 10 the package's default soft step is the arrow solve, so every row and stage
 # that means MJX's own dense Newton says --newton-hessian dense (the stages above ran so).
 # steps and rollouts ran in session 7 (docs/benchmarks.md; rollouts as the same commands inline).
 # The C pools run first in each stage (seconds); bench.py keeps every row it has measured. Stage
 # ends are absolute times (s since the call started).
+# Since session 22 sim.solver_loop and sim.line_search default to "auto" (on the GPU: the
+# unrolled Newton loop and the exact line search, config.AUTO_SOLVE), so the rows written before
+# then that meant MJX's own loops name them ($mjx); `target` runs the defaults.
+mjx="--solver-loop while --line-search zoom"
 source experiments/device/setup.sh
 bench() { local until=$1; shift
   timeout $(( until - SECONDS )) python3 -m snake_mjx.bench "$@" 2>&1 | q
@@ -63,12 +69,12 @@ gated() {
   # the tool returns at most eight files a call (session 15 lost four of twelve): one archive
   tar czf $OUT/levers.tgz -C $OUT levers && rm -rf $OUT/levers
 }
-# open: issue 3's two open questions, one call, chosen by the card the call got (session 18): the
-# target stage on an H100 (the card the target names, never measured there), the loops stage on
-# any other card (its rows compare with each other, so any card answers it)
+# open: issue 3's open questions, one call, chosen by the card the call got (session 18): the
+# target stage on an H100 (the card the target names, never measured there), the now stage on
+# any other card (where the defaults' time goes, and their generation)
 stage=${1:-steps}
 if [ "$stage" = open ]; then
-  if grep -q H100 <<< "$CARD"; then stage=target; else stage=loops; fi
+  if grep -q H100 <<< "$CARD"; then stage=target; else stage=now; fi
   echo "== open: the $stage stage"
 fi
 case "$stage" in
@@ -103,15 +109,15 @@ case "$stage" in
       "cap160_cg8|--max-contact-points 160 --solvers CG --iterations 8"
       "cap160_dt4ms|--max-contact-points 160 --newton-hessian dense --timestep 0.004"
       "cap160_b256|--max-contact-points 160 --newton-hessian dense --batches 256"
-      "cap160_arrow|--max-contact-points 160 --newton-hessian arrow"
-      "cap256_arrow|--max-contact-points 256 --newton-hessian arrow"
-      "nocap_arrow|--max-contact-points 0 --newton-hessian arrow"
-      "cap256_arrow_b256|--max-contact-points 256 --newton-hessian arrow --batches 256"
-      "nocap_arrow_b256|--max-contact-points 0 --newton-hessian arrow --batches 256"
-      "cap256_arrow_newton2_ls3_b256|--max-contact-points 256 --newton-hessian arrow --iterations 2 --ls-iterations 3 --batches 256"
+      "cap160_arrow|$mjx --max-contact-points 160 --newton-hessian arrow"
+      "cap256_arrow|$mjx --max-contact-points 256 --newton-hessian arrow"
+      "nocap_arrow|$mjx --max-contact-points 0 --newton-hessian arrow"
+      "cap256_arrow_b256|$mjx --max-contact-points 256 --newton-hessian arrow --batches 256"
+      "nocap_arrow_b256|$mjx --max-contact-points 0 --newton-hessian arrow --batches 256"
+      "cap256_arrow_newton2_ls3_b256|$mjx --max-contact-points 256 --newton-hessian arrow --iterations 2 --ls-iterations 3 --batches 256"
       "cap256_cg8_b256|--max-contact-points 256 --solvers CG --iterations 8 --batches 256"
-      "cap256_arrow_rollouts256|--max-contact-points 256 --newton-hessian arrow --rollouts 256 --duration 5 --batches ''"
-      "soft_profile_arrow|--max-contact-points 256 --newton-hessian arrow --profile 64 --batches ''"
+      "cap256_arrow_rollouts256|$mjx --max-contact-points 256 --newton-hessian arrow --rollouts 256 --duration 5 --batches ''"
+      "soft_profile_arrow|$mjx --max-contact-points 256 --newton-hessian arrow --profile 64 --batches ''"
     )
     gated "${rows[@]}" ;;
   latency)
@@ -122,22 +128,22 @@ case "$stage" in
     # (ROWS=rollouts) 256 soft rollouts of T = 30 s with Newton 2 / line search 3, at dt 2 and 4 ms
     cb="XLA_FLAGS=--xla_gpu_enable_command_buffer=+WHILE,+CONDITIONAL"
     rows=(
-      "soft_b256|--max-contact-points 256 --newton-hessian arrow --batches 256|"
-      "soft_b256_cmdbuf|--max-contact-points 256 --newton-hessian arrow --batches 256|$cb"
-      "soft_b64|--max-contact-points 256 --newton-hessian arrow --batches 64|"
-      "soft_b64_cmdbuf|--max-contact-points 256 --newton-hessian arrow --batches 64|$cb"
-      "soft_b256_newton2_ls3|--max-contact-points 256 --newton-hessian arrow --iterations 2 --ls-iterations 3 --batches 256|"
-      "soft_trace_b256|--max-contact-points 256 --newton-hessian arrow --trace 256 --trace-dir $OUT/trace --batches ''|"
+      "soft_b256|$mjx --max-contact-points 256 --newton-hessian arrow --batches 256|"
+      "soft_b256_cmdbuf|$mjx --max-contact-points 256 --newton-hessian arrow --batches 256|$cb"
+      "soft_b64|$mjx --max-contact-points 256 --newton-hessian arrow --batches 64|"
+      "soft_b64_cmdbuf|$mjx --max-contact-points 256 --newton-hessian arrow --batches 64|$cb"
+      "soft_b256_newton2_ls3|$mjx --max-contact-points 256 --newton-hessian arrow --iterations 2 --ls-iterations 3 --batches 256|"
+      "soft_trace_b256|$mjx --max-contact-points 256 --newton-hessian arrow --trace 256 --trace-dir $OUT/trace --batches ''|"
       "hard_trace_b64|--floors hard --trace 64 --trace-dir $OUT/trace --batches ''|"
-      "soft_rollouts256_newton2_ls3|--max-contact-points 256 --newton-hessian arrow --iterations 2 --ls-iterations 3 --rollouts 256 --duration 30 --batches ''|"
-      "soft_rollouts256_dt4ms_newton2_ls3|--max-contact-points 256 --newton-hessian arrow --timestep 0.004 --iterations 2 --ls-iterations 3 --rollouts 256 --duration 30 --batches ''|"
+      "soft_rollouts256_newton2_ls3|$mjx --max-contact-points 256 --newton-hessian arrow --iterations 2 --ls-iterations 3 --rollouts 256 --duration 30 --batches ''|"
+      "soft_rollouts256_dt4ms_newton2_ls3|$mjx --max-contact-points 256 --newton-hessian arrow --timestep 0.004 --iterations 2 --ls-iterations 3 --rollouts 256 --duration 30 --batches ''|"
     )
     gated "${rows[@]}"
     rm -rf $OUT/trace ;;  # the raw traces are large; their tables are in the JSON
   loops)
-    a="--max-contact-points 256 --newton-hessian arrow"
+    a="--max-contact-points 256 --newton-hessian arrow --line-search zoom"
     rows=(
-      "soft_b256|$a --batches 256|"
+      "soft_b256|$a --solver-loop while --batches 256|"
       "soft_b256_unrolled_ls|$a --solver-loop unrolled_linesearch --batches 256|"
       "soft_b256_unrolled|$a --solver-loop unrolled --batches 256|"
       "soft_trace_b256_unrolled|$a --solver-loop unrolled --trace 256 --trace-dir $OUT/trace --batches ''|"
@@ -158,15 +164,31 @@ case "$stage" in
     a="--max-contact-points 256 --newton-hessian arrow"
     r="--rollouts 256 --duration 30 --batches ''"
     rows=(
-      "soft_b256|$a --batches 256|"
-      "soft_b256_exact|$a --line-search exact --batches 256|"
-      "soft_trace_b256_exact|$a --line-search exact --trace 256 --trace-dir $OUT/trace --batches ''|"
-      "soft_rollouts256_exact|$a --line-search exact $r|"
-      "soft_rollouts256_exact_dt8ms|$a --line-search exact --timestep 0.008 $r|"
-      "soft_rollouts256|$a $r|"
-      "soft_rollouts256_dt8ms|$a --timestep 0.008 $r|"
+      "soft_b256|$a $mjx --batches 256|"
+      "soft_b256_exact|$a --line-search exact --solver-loop while --batches 256|"
+      "soft_trace_b256_exact|$a --line-search exact --solver-loop while --trace 256 --trace-dir $OUT/trace --batches ''|"
+      "soft_rollouts256_exact|$a --line-search exact --solver-loop while $r|"
+      "soft_rollouts256_exact_dt8ms|$a --line-search exact --solver-loop while --timestep 0.008 $r|"
+      "soft_rollouts256|$a $mjx $r|"
+      "soft_rollouts256_dt8ms|$a $mjx --timestep 0.008 $r|"
       "soft_b256_exact_unrolled|$a --line-search exact --solver-loop unrolled --batches 256|"
       "soft_rollouts256_exact_unrolled_dt8ms|$a --line-search exact --solver-loop unrolled --timestep 0.008 $r|"
+    )
+    gated "${rows[@]}"
+    rm -rf $OUT/trace ;;
+  now)
+    # the package's defaults as they stand (session 22: on the GPU the exact line search and the
+    # unrolled Newton loop, "auto") on any card, gated: the step at 256, its device trace with
+    # each stage's costliest operations (devicetrace's "ops": what the 0.79 ms of the direction
+    # and the 0.89 ms of no stage were on session 22's H200), and 256 soft rollouts of T = 30 s
+    # at dt 8 and 2 ms (session 22's H200: 13.1 s at dt 8 ms)
+    a="--max-contact-points 256 --newton-hessian arrow"
+    r="--rollouts 256 --duration 30 --batches ''"
+    rows=(
+      "soft_b256_defaults|$a --batches 256|"
+      "soft_trace_b256_defaults|$a --trace 256 --trace-dir $OUT/trace --batches ''|"
+      "soft_rollouts256_defaults_dt8ms|$a --timestep 0.008 $r|"
+      "soft_rollouts256_defaults|$a $r|"
     )
     gated "${rows[@]}"
     rm -rf $OUT/trace ;;
@@ -181,5 +203,5 @@ case "$stage" in
     IFS='|' read -r lever_args lever_name <<< "${LEVERS:---timestep 0.008|dt8ms}"
     bench ${LIMIT:-585} --floors soft --solvers Newton --newton-hessian arrow --max-contact-points 256 \
       $lever_args --rollouts 256 --duration 30 --no-c --batches '' --out $OUT/bench_soft_arrow_${lever_name}_rollouts256.json ;;
-  *) echo "usage: call_bench.sh steps|rollouts|profile|caps|levers|latency|loops|exact|target|open" >&2; exit 2 ;;
+  *) echo "usage: call_bench.sh steps|rollouts|profile|caps|levers|latency|loops|exact|now|target|open" >&2; exit 2 ;;
 esac
