@@ -143,30 +143,27 @@ def attribute(ops: list[DeviceOp], op_names: dict[str, str], scopes: dict[str, s
     time between them. With `top`, also each stage's `top` costliest HLO operations (`"ops"`:
     name, what it is from `kinds` (`hlo_kinds`), its op_name's last 120 characters, time and
     count per step), so that a trace's heavy kernels can be named after the trace is gone."""
-    stages = {label: {"stage": label, "kernel_ms": 0.0, "kernels": 0.0} for label in scopes.values()}
-    stages[OTHER] = {"stage": OTHER, "kernel_ms": 0.0, "kernels": 0.0}
-    per_op: dict[tuple[str, str], list] = {}  # (stage, HLO op) -> [ms, count] per step
-    for op in ops:
+    per_op: dict[str, dict[str, list]] = {label: {} for label in [*scopes.values(), OTHER]}
+    for op in ops:  # stage -> {HLO op: [ms, count] per step}
         hlo_op = op.hlo_op if op.hlo_op in op_names or not op.kernel_op else op.kernel_op
         op_name = op_names.get(op.hlo_op) or op_names.get(op.kernel_op, "")
         found = [(op_name.rfind(scope), lab) for scope, lab in scopes.items() if scope in op_name]
-        label = max(found)[1] if found else OTHER
-        stages[label]["kernel_ms"] += op.duration_ns / 1e6 / steps
-        stages[label]["kernels"] += 1 / steps
-        cost = per_op.setdefault((label, hlo_op), [0.0, 0.0])
+        cost = per_op[max(found)[1] if found else OTHER].setdefault(hlo_op, [0.0, 0.0])
         cost[0] += op.duration_ns / 1e6 / steps
         cost[1] += 1 / steps
-    for st in stages.values():  # per-step sums of many events: round off the float dust
-        st["kernel_ms"], st["kernels"] = round(st["kernel_ms"], 6), round(st["kernels"], 3)
+    stages = []
+    for label, costs in per_op.items():  # per-step sums of many events: round off the float dust
+        st = {"stage": label, "kernel_ms": round(sum(ms for ms, _ in costs.values()), 6),
+              "kernels": round(sum(n for _, n in costs.values()), 3)}
         if top:
-            heavy = sorted(((c, name) for (lab, name), c in per_op.items() if lab == st["stage"]),
-                           key=lambda cn: -cn[0][0])[:top]
+            heavy = sorted(costs.items(), key=lambda item: -item[1][0])[:top]
             st["ops"] = [{"op": name, "kind": (kinds or {}).get(name, ""),
                           "op_name": op_names.get(name, "")[-120:], "kernel_ms": round(ms, 6),
-                          "kernels": round(n, 3)} for (ms, n), name in heavy]
+                          "kernels": round(n, 3)} for name, (ms, n) in heavy]
+        stages.append(st)
     busy_ms = busy_ns(ops) / 1e6 / steps
     wall_ms = wall_s * 1e3 / steps
-    return {"stages": list(stages.values()), "kernels_per_step": len(ops) / steps,
+    return {"stages": stages, "kernels_per_step": len(ops) / steps,
             "busy_ms": busy_ms, "wall_ms": wall_ms, "idle_ms": wall_ms - busy_ms}
 
 
