@@ -5,7 +5,7 @@ an H200, docs/benchmarks.md).
     python experiments/divergence_check.py --timestep 0.008 --line-search exact --out FILE.json
     python experiments/divergence_check.py --timestep 0.008 --member 234 --line-search zoom ...
 
-The genomes are bench_rollout's (uniform in the GA's gene bounds, PRNG key 0, 256 of them), the
+The genomes are bench_rollout's (`bench.random_genomes`: uniform in the GA's gene bounds, key 0), the
 model its (cap 256, arrow). Each chunk is one batched device call; the file is rewritten after
 each, so a long run can be read while it goes (256 at dt 8 ms: ~45 min on the 2-core CPU)."""
 
@@ -21,7 +21,6 @@ import numpy as np  # noqa: E402
 
 from snake_mjx import bench  # noqa: E402
 from snake_mjx.config import ObjectiveConfig  # noqa: E402
-from snake_mjx.ga import GENE_HIGH, GENE_LOW  # noqa: E402
 from snake_mjx.rollout import Rollout  # noqa: E402
 from snake_mjx.sim import Simulator  # noqa: E402
 
@@ -36,9 +35,7 @@ def main():
     p.add_argument("--duration", type=float, default=30.0)
     p.add_argument("--out", required=True)
     a = p.parse_args()
-    key = jax.random.PRNGKey(0)  # as bench_rollout
-    params = GENE_LOW + (GENE_HIGH - GENE_LOW) * jax.random.uniform(key, (a.population, 10))
-    keys = jax.random.split(key, a.population)
+    params, keys = bench.random_genomes(a.population)
     cfg = bench._model_config("soft", "Newton", max_contact_points=256, newton_hessian="arrow",
                               line_search=a.line_search, timestep=a.timestep)
     ro = Rollout(Simulator(cfg), objective=ObjectiveConfig(duration=a.duration))

@@ -196,6 +196,19 @@ def bench_mjx(floor: str, batch: int, steps: int, solver: str = "CG", gate: Timi
             "gate_all_compiled": gate.all_ready, **pool}
 
 
+def random_genomes(population: int):
+    """(params (population, 10), PRNG keys (population,)): the rollout benchmark's individuals,
+    uniform in the GA's gene bounds from key 0, the same on every run and device (so that a
+    row's diverged members can be looked at again: experiments/divergence_check.py)."""
+    import jax
+
+    from snake_mjx.ga import GENE_HIGH, GENE_LOW
+
+    key = jax.random.PRNGKey(0)
+    params = GENE_LOW + (GENE_HIGH - GENE_LOW) * jax.random.uniform(key, (population, 10))
+    return params, jax.random.split(key, population)
+
+
 def bench_rollout(floor: str, population: int, duration: float, solver: str = "Newton",
                   gate: TimingGate = _NO_GATE, **levers) -> dict:
     """Full rollouts (CPG + physics + fitness) of a population in one device call."""
@@ -203,16 +216,13 @@ def bench_rollout(floor: str, population: int, duration: float, solver: str = "N
     import jax.numpy as jnp
 
     from snake_mjx.config import ObjectiveConfig
-    from snake_mjx.ga import GENE_HIGH, GENE_LOW
     from snake_mjx.rollout import Rollout
     from snake_mjx.sim import Simulator
 
     cfg = _model_config(floor, solver, **levers)
     sim = Simulator(cfg)
     ro = Rollout(sim, objective=ObjectiveConfig(duration=duration))
-    key = jax.random.PRNGKey(0)
-    params = GENE_LOW + (GENE_HIGH - GENE_LOW) * jax.random.uniform(key, (population, 10))
-    keys = jax.random.split(key, population)
+    params, keys = random_genomes(population)
     t0 = time.perf_counter()  # compiled ahead of time, so one timed run suffices (T = 30 s is long)
     fn = jax.jit(lambda p, k: ro.population(p, k)).lower(params, keys).compile()
     first = time.perf_counter() - t0
