@@ -312,10 +312,10 @@ def test_exact_line_search_gives_the_zoom_s_solve(pressed):
     assert float(alpha_exact) == pytest.approx(float(alpha_zoom), rel=1e-3)
     assert float(cost_exact) <= float(cost_zoom) + 1e-6 * abs(float(cost_zoom))
     assert np.abs(np.asarray(zoom.qfrc_constraint)).max() > 1.0  # the floor pushes
-    np.testing.assert_allclose(exact.qacc, zoom.qacc, atol=1e-5 * float(jnp.abs(zoom.qacc).max()))
-    # 3e-5: on the 12-slot state one block's force differs by 1.1e-5 of the largest (3.8e-5 of
-    # its own), the zoom's stopping tolerance, not an error of the exact search
+    # 3e-5: on the 12-slot state one block's acceleration differs by 1.1e-5 of the largest (3.8e-5
+    # of its own), the zoom's stopping tolerance, not an error of the exact search
+    np.testing.assert_allclose(exact.qacc, zoom.qacc, atol=3e-5 * float(jnp.abs(zoom.qacc).max()))
     np.testing.assert_allclose(exact.qfrc_constraint, zoom.qfrc_constraint,
-                               atol=3e-5 * float(jnp.abs(zoom.qfrc_constraint).max()))
+                               atol=1e-5 * float(jnp.abs(zoom.qfrc_constraint).max()))
     with pytest.raises(ValueError, match="line_search"):
         newton.solve(m, d, sim.arrow, rows, "while", "bisect")
