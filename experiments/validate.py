@@ -118,18 +118,9 @@ def main(argv=None) -> int:
         every = int(round(0.05 / ro.dt))  # link positions every 50 ms for Figures 12-13
 
         def one(p_, k, fb):
-            mx, net, carry, com0 = ro.start(p_, k)
-
-            def step(c, _):
-                return ro.control_step(mx, net, fb, c)
-
-            def frame(c, _):
-                c, tr = jax.lax.scan(step, c, None, length=every)
-                return c, tr.link_pos[-1]
-
-            carry, link_pos = jax.lax.scan(frame, carry, None, length=ro.n_steps // every)
-            carry, _ = jax.lax.scan(step, carry, None, length=ro.n_steps % every)
-            return ro.finish(mx, com0, carry), link_pos
+            score, link_pos, _ = ro.snapshots(p_, k, every, lambda mx, c: c.sim.data.xpos[ro.sim.layout.link_body],
+                                              feedback=fb)
+            return score, link_pos
 
         t0 = time.perf_counter()
         score, link_pos = jax.device_get(jax.jit(jax.vmap(one))(params, keys, feedback))

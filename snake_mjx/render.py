@@ -93,23 +93,14 @@ def rollout_frames(cfg, params, *, seed: int = 0, feedback: bool = True, fps: in
     per_frame = max(1, int(round(1.0 / (fps * ro.dt))))
     n_frames = ro.n_steps // per_frame
 
-    def run(p, key):
-        mx, net, carry, com0 = ro.start(p, key)
+    def shot(mx, c):
+        pool = c.sim.pool
+        blocks = pool.block_pos if pool is not None else jnp.zeros((0,))
+        return c.sim.data.qpos, blocks, robot_com(ro.sim.layout, mx, c.sim.data), c.work
 
-        def step(ci, _):
-            return ro.control_step(mx, net, feedback, ci)
-
-        def frame(c, _):
-            c, tr = jax.lax.scan(step, c, None, length=per_frame)
-            pool = c.sim.pool
-            blocks = pool.block_pos if pool is not None else jnp.zeros((0,))
-            shot = (c.sim.data.qpos, blocks, robot_com(ro.sim.layout, mx, c.sim.data), c.work)
-            return c, (shot, tr)
-
-        c, (shots, tr) = jax.lax.scan(frame, carry, None, length=n_frames)
-        c, rest = jax.lax.scan(step, c, None, length=ro.n_steps - n_frames * per_frame)
-        tr = jax.tree.map(lambda x, y: jnp.concatenate([x.reshape(-1, *x.shape[2:]), y]), tr, rest)
-        return ro.finish(mx, com0, c), shots, tr, com0  # the whole T: the same Score as single()
+    def run(p, key):  # the whole T in the rollout's one scan: the same Score as single()
+        score, shots, tr = ro.snapshots(p, key, per_frame, shot, feedback=feedback, trace=True)
+        return score, shots, tr, score.com_start
 
     score, shots, tr, com0 = jax.device_get(jax.jit(run)(jnp.asarray(params), jax.random.PRNGKey(seed)))
     qpos, blocks, com, work = (np.asarray(x) for x in shots)

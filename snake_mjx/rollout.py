@@ -4,14 +4,20 @@ Per control step, inside a jitted `lax.scan`: tactile sensors from the last cont
 Matsuoka network update (RK4, Eq. 9) -> joint targets -> servo -> `mjx.step` -> power and
 displacement accumulators. `jax.vmap` runs individuals (and, when given, their floors) side by
 side. Only a `Score` per individual leaves the device unless a trace is asked for.
+
+The settling before t = 0 (joints held straight, CPG held) runs in the same scan as the gait, its
+steps told apart by a step counter: the physics step, the largest part of the program, is then
+compiled once, not once for settling and once for the gait (a hard-floor population's compile
+on CPU fell from 93 s to 57 s).
 """
 
 from __future__ import annotations
 
-from typing import Callable, NamedTuple, Optional
+from typing import Any, Callable, NamedTuple, Optional
 
 import jax
 import jax.numpy as jnp
+from mujoco import mjx
 
 from snake_mjx import cpg
 from snake_mjx.config import CPGConfig, ObjectiveConfig
@@ -37,8 +43,10 @@ class Trace(NamedTuple):
 class Carry(NamedTuple):
     sim: SimState
     cpg: cpg.CPGState
-    work: jax.Array
-    finite: jax.Array
+    work: jax.Array  # () J since t = 0 (settling is not counted)
+    finite: jax.Array  # () bool: every state so far finite
+    steps: jax.Array  # () int32: steps taken, settling included
+    com_start: jax.Array  # (3,) robot COM at t = 0 (the end of settling; the start while settling)
 
 
 class Rollout:
@@ -52,52 +60,95 @@ class Rollout:
         self.n_steps = int(round(objective.duration / dt))
         self.n_settle = int(round(objective.settle_time / dt))
 
-    def settle(self, mx) -> SimState:
-        """The straight robot resting on the floor: `n_settle` steps with the joints held at 0."""
-        state = self.sim.init(mx)
-        zeros = jnp.zeros(self.sim.layout.n_joints)
-        return jax.lax.fori_loop(0, self.n_settle, lambda _, s: self.sim.step(mx, s, zeros), state)
-
     def model_and_network(self, params: jax.Array, floor: Optional[FloorParams] = None):
         """The floor's model and the individual's Matsuoka network (both cheap to rebuild)."""
         sim = self.sim
         mx = sim.model_for(sim.default_params if floor is None else floor)
         return mx, cpg.network(params, sim.layout.n_joints, self.cpg_cfg)
 
-    def start(self, params: jax.Array, key: jax.Array, floor: Optional[FloorParams] = None):
-        """(model, network, carry, com at t = 0) of one individual after settling."""
+    def begin(self, params: jax.Array, key: jax.Array, floor: Optional[FloorParams] = None):
+        """(model, network, carry) of one individual at t = -settle_time: the straight robot
+        placed on the floor, before settling."""
         lay = self.sim.layout
         mx, net = self.model_and_network(params, floor)
-        state0 = self.settle(mx)
-        carry = Carry(state0, cpg.init_state(key, lay.n_joints + 1, self.cpg_cfg),
-                      jnp.zeros(()), jnp.array(True))
-        return mx, net, carry, robot_com(lay, mx, state0.data)
+        state0 = self.sim.init(mx)
+        carry = Carry(state0, cpg.init_state(key, lay.n_joints + 1, self.cpg_cfg), jnp.zeros(()),
+                      jnp.array(True), jnp.zeros((), jnp.int32), robot_com(lay, mx, state0.data))
+        return mx, net, carry
+
+    def start(self, params: jax.Array, key: jax.Array, floor: Optional[FloorParams] = None,
+              feedback: bool | jax.Array = True):
+        """(model, network, carry) of one individual at t = 0, after `n_settle` steps of settling,
+        for callers that scan the gait in their own frames (render, validate). `single` settles
+        inside its one scan instead."""
+        mx, net, carry = self.begin(params, key, floor)
+        return mx, net, self.advance(mx, net, feedback, carry, self.n_settle)[0]
 
     def control_step(self, mx, net, feedback, c: Carry) -> tuple[Carry, Trace]:
-        """One step of Figure 8: sensors -> CPG (RK4) -> targets -> servo -> mjx.step -> power."""
+        """One step of Figure 8: sensors -> CPG (RK4) -> targets -> servo -> mjx.step -> power.
+
+        While `c.steps < n_settle` it is a settling step instead: the same physics step with the
+        joints held at 0, the CPG held at its initial state and no work counted; the COM after
+        the last one is the rollout's start (Eq. 5's d is measured from it)."""
         sim, lay = self.sim, self.sim.layout
+        settling = c.steps < self.n_settle
         s = tactile(mx, c.sim.data, lay)
         feed = cpg.feedback_input(net, s, feedback)
-        cs = cpg.rk4_step(c.cpg, net, feed, self.dt)
-        target = cpg.joint_targets(cs)
+        moved = cpg.rk4_step(c.cpg, net, feed, self.dt)
+        cs = jax.tree.map(lambda held, new: jnp.where(settling, held, new), c.cpg, moved)
+        target = jnp.where(settling, 0.0, cpg.joint_targets(cs))
         st = sim.step(mx, c.sim, target)
         tau = applied_joint_torque(lay, st.data)
-        p = power(tau, self.objective)
+        p = jnp.where(settling, 0.0, power(tau, self.objective))
         finite = c.finite & jnp.all(jnp.isfinite(st.data.qpos)) & jnp.isfinite(p)
-        tr = Trace(robot_com(lay, mx, st.data), st.data.xpos[lay.link_body], target,
-                   st.data.qpos[lay.joint_qpos], cpg.output(cs), s, tau, p)
-        return Carry(st, cs, c.work + p * self.dt, finite), tr
+        com = robot_com(lay, mx, st.data)
+        steps = c.steps + 1
+        com_start = jnp.where(steps == self.n_settle, com, c.com_start)
+        tr = Trace(com, st.data.xpos[lay.link_body], target, st.data.qpos[lay.joint_qpos],
+                   cpg.output(cs), s, tau, p)
+        return Carry(st, cs, c.work + p * self.dt, finite, steps, com_start), tr
 
     def single(self, params: jax.Array, key: jax.Array, floor: Optional[FloorParams] = None,
                feedback: bool | jax.Array = True, trace: bool = False):
-        """Score (and optionally Trace) of one individual. Pure; vmap it for a population."""
-        mx, net, carry, com0 = self.start(params, key, floor)
-        carry, tr = self.advance(mx, net, feedback, carry, self.n_steps, trace)
-        result = self.finish(mx, com0, carry)
-        return (result, tr) if trace else result
+        """Score (and optionally the Trace from t = 0) of one individual: settling and the gait
+        in one scan. Pure; vmap it for a population."""
+        mx, net, carry = self.begin(params, key, floor)
+        carry, tr = self.advance(mx, net, feedback, carry, self.n_settle + self.n_steps, trace)
+        result = self.finish(mx, carry)
+        return (result, jax.tree.map(lambda x: x[self.n_settle:], tr)) if trace else result
+
+    def snapshots(self, params: jax.Array, key: jax.Array, every: int,
+                  take: Callable[[mjx.Model, Carry], Any], feedback: bool | jax.Array = True,
+                  floor: Optional[FloorParams] = None, trace: bool = False):
+        """`single`, with `take(model, carry)` kept after every `every` steps from t = 0 (the
+        video's frames, the top views' link positions): (Score, snapshots with a leading axis of
+        n_steps // every, Trace from t = 0 or None). The same one scan as `single`, the
+        snapshots written into a buffer in its carry, so the physics step compiles once."""
+        if every < 1:
+            raise ValueError(f"every must be at least 1, got {every}")
+        mx, net, carry = self.begin(params, key, floor)
+        n_shots = self.n_steps // every
+        blank = jax.tree.map(lambda x: jnp.zeros((n_shots, *jnp.shape(x)), jnp.result_type(x)),
+                             jax.eval_shape(take, mx, carry))
+
+        def body(c_shots, _):
+            c, shots = c_shots
+            c, tr = self.control_step(mx, net, feedback, c)
+            since_start = c.steps - self.n_settle
+            index = jnp.clip(since_start // every - 1, 0, max(n_shots - 1, 0))
+            due = (since_start > 0) & (since_start % every == 0) & (since_start // every <= n_shots)
+            if n_shots:
+                shots = jax.tree.map(lambda buf, x: buf.at[index].set(jnp.where(due, x, buf[index])),
+                                     shots, take(mx, c))
+            return (c, shots), (tr if trace else None)
+
+        (carry, shots), tr = jax.lax.scan(body, (carry, blank), None, length=self.n_settle + self.n_steps)
+        tr = jax.tree.map(lambda x: x[self.n_settle:], tr) if trace else None
+        return self.finish(mx, carry), shots, tr
 
     def advance(self, mx, net, feedback, carry: Carry, n_steps: int, trace: bool = False):
-        """`n_steps` control steps in a `lax.scan`: (carry, Trace or None)."""
+        """`n_steps` steps (settling first while `carry.steps < n_settle`) in a `lax.scan`:
+        (carry, Trace or None)."""
 
         def body(c: Carry, _):
             c, tr = self.control_step(mx, net, feedback, c)
@@ -105,9 +156,9 @@ class Rollout:
 
         return jax.lax.scan(body, carry, None, length=n_steps)
 
-    def finish(self, mx, com0: jax.Array, carry: Carry) -> Score:
-        com1 = robot_com(self.sim.layout, mx, carry.sim.data)
-        return score(com0, com1, carry.work, ~carry.finite, self.objective)
+    def finish(self, mx, carry: Carry) -> Score:
+        com_end = robot_com(self.sim.layout, mx, carry.sim.data)
+        return score(carry.com_start, com_end, carry.work, ~carry.finite, self.objective)
 
     def population(self, params: jax.Array, keys: jax.Array, floor: Optional[FloorParams] = None,
                    feedback: bool = True) -> Score:
@@ -119,19 +170,18 @@ class Rollout:
                                floor: Optional[FloorParams] = None, feedback: bool = True,
                                segment_steps: int = 500,
                                on_segment: Optional[Callable[[int, int], None]] = None) -> Score:
-        """`population`, run as several device calls of `segment_steps` control steps each, with
-        `on_segment(steps_done, n_steps)` called on the host after each, so a long rollout can
-        report progress (the searches report per generation; five 30 s soft rollouts on a 2-core
-        CPU run for ~7 minutes). The same control step in the same order: the same Score as
-        `population` to float rounding. Compiles a settle, a segment (and a shorter last one
-        when `segment_steps` does not divide the horizon) and a finish program."""
+        """`population`, run as several device calls of `segment_steps` steps each (settling
+        included), with `on_segment(steps_done, n_settle + n_steps)` called on the host after
+        each, so a long rollout can report progress (the searches report per generation; five
+        30 s soft rollouts on a 2-core CPU run for ~7 minutes). The same steps in the same order:
+        the same Score as `population` to float rounding. Compiles a start, a segment (and a
+        shorter last one when `segment_steps` does not divide the steps) and a finish program."""
         if segment_steps < 1:
             raise ValueError(f"segment_steps must be at least 1, got {segment_steps}")
         axes = (0, 0, _floor_axis(floor))
 
         def begin(p, k, fl):
-            _, _, carry, com0 = self.start(p, k, fl)
-            return carry, com0
+            return self.begin(p, k, fl)[2]
 
         def segment(n):
             def one(p, fl, c):
@@ -139,20 +189,20 @@ class Rollout:
                 return self.advance(mx, net, feedback, c, n)[0]
             return jax.jit(jax.vmap(one, in_axes=(0, axes[2], 0)))
 
-        def end(p, fl, com0, c):
-            return self.finish(self.model_and_network(p, fl)[0], com0, c)
+        def end(p, fl, c):
+            return self.finish(self.model_and_network(p, fl)[0], c)
 
-        carry, com0 = jax.jit(jax.vmap(begin, in_axes=axes))(params, keys, floor)
-        programs, done = {}, 0
-        while done < self.n_steps:
-            n = min(segment_steps, self.n_steps - done)
+        carry = jax.jit(jax.vmap(begin, in_axes=axes))(params, keys, floor)
+        programs, done, total = {}, 0, self.n_settle + self.n_steps
+        while done < total:
+            n = min(segment_steps, total - done)
             if n not in programs:
                 programs[n] = segment(n)
             carry = jax.block_until_ready(programs[n](params, floor, carry))
             done += n
             if on_segment is not None:
-                on_segment(done, self.n_steps)
-        return jax.jit(jax.vmap(end, in_axes=(0, axes[2], 0, 0)))(params, floor, com0, carry)
+                on_segment(done, total)
+        return jax.jit(jax.vmap(end, in_axes=(0, axes[2], 0)))(params, floor, carry)
 
 
 def _floor_axis(floor: Optional[FloorParams]) -> Optional[int]:

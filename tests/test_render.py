@@ -51,4 +51,8 @@ def test_plots_are_written_and_the_top_view_is_the_rollouts_own(gait, tmp_path):
     ref_score, ref = jax.jit(lambda p, k: ro.single(p, k, trace=True))(jnp.asarray(params),
                                                                         jax.random.PRNGKey(0))
     np.testing.assert_allclose(data["link_pos"], np.asarray(ref.link_pos), atol=1e-5)
+    # each frame is the state after its last step: the trace's COM at that step
+    per_frame = int(round(frames.time[0] / ro.dt))
+    np.testing.assert_allclose(frames.com, np.asarray(tr.com)[per_frame - 1::per_frame][:len(frames.time)],
+                               rtol=1e-6, atol=1e-7)
     assert float(score.f) == pytest.approx(float(ref_score.f), rel=1e-6)

@@ -20,10 +20,11 @@ def hard_rollout(hard):
     # one compiled single-individual program (open loop, traced) serves every test of one
     # individual alone: each compile of a 1 s rollout is ~1 min of CI
     ro.trace_nofb_jit = jax.jit(lambda p, k: ro.single(p, k, feedback=False, trace=True))
-    # feedback as a traced switch: one compiled population program serves both conditions
-    population = jax.jit(lambda p, k, fb: ro.population(p, k, feedback=fb))
-    ro.population_jit = lambda p, k: population(p, k, jnp.asarray(True))
-    ro.population_nofb_jit = lambda p, k: population(p, k, jnp.asarray(False))
+    # feedback static, as the search compiles it (engine.py): a traced switch would save a compile
+    # but is another program, and on the hard floor another program is another draw (README,
+    # "Known limits": its Table 1 score moved 7% open loop after 1 s)
+    ro.population_jit = jax.jit(lambda p, k: ro.population(p, k, feedback=True))
+    ro.population_nofb_jit = jax.jit(lambda p, k: ro.population(p, k, feedback=False))
     return ro
 
 
@@ -53,8 +54,9 @@ def test_individual_alone_equals_inside_batch_and_is_deterministic(hard_rollout)
 
 
 def test_population_in_segments_equals_one_call(hard_rollout):
-    """The segmented population (evaluate's progress reports) runs the same control steps in the
-    same order whatever the segment length, with the callback told each step count: segments of
+    """The segmented population (evaluate's progress reports) runs the same steps in the same
+    order whatever the segment length, with the callback told each step count (settling
+    included, so the first segment ends inside it): segments of
     250 steps and one segment of the whole horizon give bit-identical Scores (the segment
     programs differ only in their trip count; measured equal at 125, 250 and 500). Against
     `population`'s single device call the programs differ, and the hard floor's contact forces
@@ -64,11 +66,12 @@ def test_population_in_segments_equals_one_call(hard_rollout):
     integral restarted at a segment's start (each moves W or |d| by about half)."""
     params = random_params(jax.random.PRNGKey(1), 8).at[3].set(load_params("hard"))
     keys = jax.random.split(jax.random.PRNGKey(2), 8)
-    n = hard_rollout.n_steps
+    n = hard_rollout.n_settle + hard_rollout.n_steps
+    assert hard_rollout.n_settle == 125 and n == 625  # 0.25 s of settling, then 1 s at dt 2 ms
     seen = []
     parts = hard_rollout.population_in_segments(params, keys, feedback=False, segment_steps=250,
                                                 on_segment=lambda done, total: seen.append((done, total)))
-    assert seen == [(250, n), (n, n)]
+    assert seen == [(250, n), (500, n), (n, n)]
     assert np.isfinite(parts.f).all() and not parts.diverged.any()
     one_segment = hard_rollout.population_in_segments(params, keys, feedback=False, segment_steps=n)
     whole = hard_rollout.population_nofb_jit(params, keys)
