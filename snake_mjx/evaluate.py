@@ -81,6 +81,8 @@ def evaluate(floor: str, params: np.ndarray, *, runs: int = 5, seed: int = 0, du
             line += f", ~{rate * (total - done):.0f} s left"
         log(line)
 
+    if log is not None:  # the progress lines count the settling before t = 0 too
+        log(f"{runs} runs: {ro.n_settle * ro.dt:g} s of settling, then T = {duration:g} s")
     segment_steps = max(1, int(round(progress_every / ro.dt)))
     score = ro.population_in_segments(batch, keys, feedback=feedback, segment_steps=segment_steps,
                                       on_segment=on_segment)

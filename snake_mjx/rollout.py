@@ -24,7 +24,7 @@ from snake_mjx.config import CPGConfig, ObjectiveConfig
 from snake_mjx.floor import FloorParams
 from snake_mjx.objective import Score, power, score
 from snake_mjx.sensors import tactile
-from snake_mjx.sim import SimState, Simulator, applied_joint_torque, robot_com
+from snake_mjx.sim import SimState, Simulator, applied_joint_torque, links_com, robot_com
 
 
 class Trace(NamedTuple):
@@ -46,7 +46,9 @@ class Carry(NamedTuple):
     work: jax.Array  # () J since t = 0 (settling is not counted)
     finite: jax.Array  # () bool: every state so far finite
     steps: jax.Array  # () int32: steps taken, settling included
-    com_start: jax.Array  # (3,) robot COM at t = 0 (the end of settling; the start while settling)
+    # (n_links, 3) the links' COMs at t = 0 (the end of settling; the start while settling), kept
+    # as positions, not summed in the loop: a sum there rounds differently at each batch size
+    link_com_start: jax.Array
 
 
 class Rollout:
@@ -73,7 +75,7 @@ class Rollout:
         mx, net = self.model_and_network(params, floor)
         state0 = self.sim.init(mx)
         carry = Carry(state0, cpg.init_state(key, lay.n_joints + 1, self.cpg_cfg), jnp.zeros(()),
-                      jnp.array(True), jnp.zeros((), jnp.int32), robot_com(lay, mx, state0.data))
+                      jnp.array(True), jnp.zeros((), jnp.int32), state0.data.xipos[lay.link_body])
         return mx, net, carry
 
     def start(self, params: jax.Array, key: jax.Array, floor: Optional[FloorParams] = None,
@@ -101,12 +103,12 @@ class Rollout:
         tau = applied_joint_torque(lay, st.data)
         p = jnp.where(settling, 0.0, power(tau, self.objective))
         finite = c.finite & jnp.all(jnp.isfinite(st.data.qpos)) & jnp.isfinite(p)
-        com = robot_com(lay, mx, st.data)
         steps = c.steps + 1
-        com_start = jnp.where(steps == self.n_settle, com, c.com_start)
-        tr = Trace(com, st.data.xpos[lay.link_body], target, st.data.qpos[lay.joint_qpos],
-                   cpg.output(cs), s, tau, p)
-        return Carry(st, cs, c.work + p * self.dt, finite, steps, com_start), tr
+        link_com = st.data.xipos[lay.link_body]
+        link_com_start = jnp.where(steps == self.n_settle, link_com, c.link_com_start)
+        tr = Trace(robot_com(lay, mx, st.data), st.data.xpos[lay.link_body], target,
+                   st.data.qpos[lay.joint_qpos], cpg.output(cs), s, tau, p)
+        return Carry(st, cs, c.work + p * self.dt, finite, steps, link_com_start), tr
 
     def single(self, params: jax.Array, key: jax.Array, floor: Optional[FloorParams] = None,
                feedback: bool | jax.Array = True, trace: bool = False):
@@ -157,8 +159,9 @@ class Rollout:
         return jax.lax.scan(body, carry, None, length=n_steps)
 
     def finish(self, mx, carry: Carry) -> Score:
-        com_end = robot_com(self.sim.layout, mx, carry.sim.data)
-        return score(carry.com_start, com_end, carry.work, ~carry.finite, self.objective)
+        lay = self.sim.layout
+        com_start = links_com(lay, mx, carry.link_com_start)
+        return score(com_start, robot_com(lay, mx, carry.sim.data), carry.work, ~carry.finite, self.objective)
 
     def population(self, params: jax.Array, keys: jax.Array, floor: Optional[FloorParams] = None,
                    feedback: bool = True) -> Score:

@@ -120,8 +120,13 @@ def applied_joint_torque(layout: Layout, d: mjx.Data) -> jax.Array:
 
 def robot_com(layout: Layout, m: mjx.Model, d: mjx.Data) -> jax.Array:
     """Centre of mass of the robot's links (world, (3,))."""
+    return links_com(layout, m, d.xipos[layout.link_body])
+
+
+def links_com(layout: Layout, m: mjx.Model, link_xipos: jax.Array) -> jax.Array:
+    """Centre of mass (3,) of the links whose own centres of mass are `link_xipos` (n_links, 3)."""
     mass = m.body_mass[layout.link_body]
-    return jnp.sum(d.xipos[layout.link_body] * mass[:, None], 0) / jnp.sum(mass)
+    return jnp.sum(link_xipos * mass[:, None], 0) / jnp.sum(mass)
 
 
 class StepTrace(NamedTuple):

@@ -27,7 +27,9 @@ def test_evaluate_cli_writes_runs(tmp_path, capsys):
     printed = capsys.readouterr()
     assert "mean" in printed.out
     progress = [line for line in printed.err.splitlines() if "simulated" in line]
-    assert len(progress) == 2 and progress[-1].startswith("t =    0.20 / 0.2 s simulated")
+    # every 0.1 s of the 0.25 s of settling and T = 0.2 s, the last segment shorter
+    assert len(progress) == 5 and progress[-1].startswith("t =    0.45 / 0.45 s simulated")
+    assert "0.25 s of settling, then T = 0.2 s" in printed.err
 
 
 def test_evaluate_rejects_bad_parameter_files(tmp_path):
