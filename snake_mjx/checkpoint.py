@@ -34,13 +34,17 @@ class Checkpoints:
         self._manager.save(step, args=ocp.args.StandardSave(host), force=True)
         self._manager.wait_until_finished()
 
+    def restore(self, step: int) -> dict:
+        """The tree (a dict of numpy arrays) of checkpoint `step`; raises if it does not read back."""
+        tree = self._manager.restore(step, args=ocp.args.StandardRestore())
+        return {k: np.asarray(v) for k, v in tree.items()}
+
     def latest(self, log=None) -> tuple[int, dict] | None:
         """(step, tree) of the newest checkpoint that restores, or None when there is none."""
         log = log or (lambda msg: print(msg, file=sys.stderr, flush=True))
         for step in reversed(self.steps()):
             try:
-                tree = self._manager.restore(step, args=ocp.args.StandardRestore())
-                tree = {k: np.asarray(v) for k, v in tree.items()}
+                tree = self.restore(step)
             except Exception as e:  # noqa: BLE001 - orbax/tensorstore raise many kinds
                 log(f"warning: checkpoint {self.directory / str(step)} is unreadable "
                     f"({type(e).__name__}: {str(e).splitlines()[0][:160]}); trying the previous one")

@@ -4,6 +4,14 @@ Each run is a subprocess, since the device count is fixed when JAX starts. The h
 step compiles in ~40 s on CPU against the soft floor's ~150 s; the sharding is the same code),
 feedback off and the horizon short, so that the comparison is about sharding and padding, not about how a
 different batch layout's float rounding grows through tactile feedback (tests/test_rollout.py).
+
+What must be equal is the GA's trajectory: the genomes of every generation, bit for bit (a member
+scored on the wrong device slot, or a padded copy kept, changes the selection). The scores agree
+only to the rollout's conditioning, not to float rounding: even open loop, a 0.1 s hard-floor
+rollout moves a member's P by 1.5e-3 and its f by 1.2e-4 when one weight moves by one float32
+ulp (measured session 27, in both the two-scan and the one-scan rollout), and two compiles of the
+same population (the whole generation in one jit on one device, or the objective alone) gave one
+member's f 1.4% apart. So the history's scores are compared at rtol 3e-2.
 """
 
 from __future__ import annotations
@@ -17,6 +25,7 @@ import sys
 import numpy as np
 import pytest
 
+from snake_mjx.checkpoint import Checkpoints
 from snake_mjx.cpg import PARAM_NAMES
 
 ARGS = ["--floor", "hard", "--population", "6", "--duration", "0.1", "--no-feedback", "--no-top-view",
@@ -43,22 +52,44 @@ def runs(tmp_path_factory):
     return base, one, (four, four_history), resumed
 
 
+SCORE_RTOL = 3e-2  # the rollout's conditioning, not float rounding (module docstring)
+EXACT_COLUMNS = [0, 6]  # generation, diverged
+
+
+def genomes(out, step):
+    """The population's genomes after `step` generations (its checkpoint)."""
+    ckpt = Checkpoints(out / "checkpoints", keep=10)
+    try:
+        return ckpt.restore(step)["genomes"]
+    finally:
+        ckpt.close()
+
+
+def assert_same_history(h4, h1):
+    assert h4.shape == h1.shape
+    np.testing.assert_array_equal(h4[:, EXACT_COLUMNS], h1[:, EXACT_COLUMNS])
+    np.testing.assert_allclose(h4, h1, rtol=SCORE_RTOL)
+
+
 def test_sharded_search_gives_the_single_device_history(runs):
     base, one, (four, four_history), _ = runs
     assert "and 3 more devices" in four
+    for step in (1, 2):  # the same GA choices: the same genomes after each generation
+        g1, g4 = genomes(base / "one", step), genomes(base / "four", step)
+        assert g1.shape == g4.shape and g1.shape[-2] == 6
+        np.testing.assert_array_equal(g4, g1)
     h1 = np.loadtxt(base / "one" / "history.csv", delimiter=",", skiprows=1)
     h4 = np.loadtxt(io.StringIO(four_history), delimiter=",", skiprows=1)
-    # per-device batches of 2 round differently from one batch of 6 (XLA vectorises them
-    # differently), by ~1e-6; the GA's choices, and so its trajectory, are the same
-    np.testing.assert_allclose(h4, h1[:2], rtol=1e-4)
+    assert_same_history(h4, h1[:2])
 
 
 def test_checkpoint_from_four_devices_resumes_on_one(runs):
     base, _, _, resumed = runs
     assert "resuming" in resumed
+    np.testing.assert_array_equal(genomes(base / "four", 3), genomes(base / "one", 3))
     h1 = np.loadtxt(base / "one" / "history.csv", delimiter=",", skiprows=1)
     h4 = np.loadtxt(base / "four" / "history.csv", delimiter=",", skiprows=1)
-    np.testing.assert_allclose(h4, h1, rtol=1e-4)
+    assert_same_history(h4, h1)
     b1, b4 = (json.loads((base / d / "best.json").read_text()) for d in ("one", "four"))
     assert {k: b4[k] for k in PARAM_NAMES} == {k: b1[k] for k in PARAM_NAMES}  # the same genome
     assert b4["generation"] == b1["generation"]
