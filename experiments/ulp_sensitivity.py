@@ -23,7 +23,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from snake_mjx import engine, ga, search
+from snake_mjx import engine, search
 from snake_mjx.floor import floor_set
 from snake_mjx.rollout import Rollout
 from snake_mjx.sim import Simulator
@@ -46,9 +46,7 @@ def main(argv=None) -> None:
     cfg = search.resolve(search.parser().parse_args(flags), check=False)
     seeds = [cfg.run.seed]
     state = engine.init(seeds, cfg.ga)
-    params = jax.vmap(lambda s: ga.ask(s, cfg.ga))(state.ga)[0]
-    keys = jax.random.split(jax.random.fold_in(engine.eval_keys(seeds)[0], state.ga.generation[0]),
-                            cfg.ga.population)
+    params, keys = (x[0] for x in engine.generation_inputs(state, cfg.ga, engine.eval_keys(seeds)))
     floors = jax.tree.map(lambda x: jnp.broadcast_to(x, (cfg.ga.population,)),
                           floor_set(cfg.floor, cfg.robot, cfg.run.floor_E, cfg.run.floor_friction))
     ro = Rollout(Simulator(cfg.model), cfg.cpg, cfg.objective)

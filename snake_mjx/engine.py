@@ -63,6 +63,15 @@ def eval_keys(seeds) -> jax.Array:
     return jnp.stack([jax.random.fold_in(jax.random.PRNGKey(s), 1) for s in seeds])
 
 
+def generation_inputs(state: SearchState, cfg: GAConfig, run_keys: jax.Array):
+    """(params (R, P, n_genes), keys (R, P, 2)): what a generation scores, every run's decoded
+    population and its members' CPG-perturbation keys (fresh each generation)."""
+    params = jax.vmap(lambda s: ga.ask(s, cfg))(state.ga)  # n_genes: 10, or 15 with internal genes
+    keys = jax.vmap(lambda k, g: jax.random.split(jax.random.fold_in(k, g), cfg.population))(
+        run_keys, state.ga.generation)
+    return params, keys
+
+
 def history_rows(generation: jax.Array, fit: Fitness) -> jax.Array:
     """(R, len(HISTORY_FIELDS)) statistics of one evaluated generation."""
     ok = jnp.isfinite(fit.f)
@@ -85,9 +94,7 @@ def make_generation(cfg: GAConfig, objective: Objective, seeds: tuple):
     run_keys = eval_keys(seeds)
 
     def generation(state: SearchState):
-        params = jax.vmap(lambda s: ga.ask(s, cfg))(state.ga)  # (R, P, n_genes): 10, or 15 with internal genes
-        keys = jax.vmap(lambda k, g: jax.random.split(jax.random.fold_in(k, g), cfg.population))(
-            run_keys, state.ga.generation)
+        params, keys = generation_inputs(state, cfg, run_keys)
         fit = objective(params, keys)
         f = jnp.where(jnp.isfinite(fit.f), fit.f, jnp.inf)  # NaN ranks last and is never best
         fit = fit._replace(f=f)
