@@ -25,8 +25,6 @@ import numpy as np
 
 from snake_mjx import engine, search
 from snake_mjx.floor import floor_set
-from snake_mjx.rollout import Rollout
-from snake_mjx.sim import Simulator
 
 ULP = 2.0 ** -23  # float32's relative spacing at 1
 STEPS = (1, 2, -1)
@@ -49,8 +47,7 @@ def main(argv=None) -> None:
     params, keys = (x[0] for x in engine.generation_inputs(state, cfg.ga, engine.eval_keys(seeds)))
     floors = jax.tree.map(lambda x: jnp.broadcast_to(x, (cfg.ga.population,)),
                           floor_set(cfg.floor, cfg.robot, cfg.run.floor_E, cfg.run.floor_friction))
-    ro = Rollout(Simulator(cfg.model), cfg.cpg, cfg.objective)
-    fn = jax.jit(lambda p_, k, fl: ro.population(p_, k, fl, feedback=cfg.run.feedback))
+    fn = engine.flat_population(cfg.model, cfg.cpg, cfg.objective, cfg.run.feedback)  # the search's
 
     t0 = time.time()
     base = jax.device_get(fn(params, keys, floors))

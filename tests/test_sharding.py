@@ -27,6 +27,7 @@ import pytest
 
 from snake_mjx.checkpoint import Checkpoints
 from snake_mjx.cpg import PARAM_NAMES
+from snake_mjx.engine import HISTORY_FIELDS
 
 ARGS = ["--floor", "hard", "--population", "6", "--duration", "0.1", "--no-feedback", "--no-top-view",
         "--set", "run.checkpoint_every=1"]  # 6 individuals on 4 devices: 2 padded members
@@ -53,7 +54,7 @@ def runs(tmp_path_factory):
 
 
 SCORE_RTOL = 3e-2  # the rollout's conditioning, not float rounding (module docstring)
-EXACT_COLUMNS = [0, 6]  # generation, diverged
+EXACT_COLUMNS = [HISTORY_FIELDS.index("generation"), HISTORY_FIELDS.index("diverged")]
 
 
 def genomes(out, step):
