@@ -64,6 +64,25 @@ def soft_fine(soft):
     return soft.with_model(cfg, fine.model_for(fine.default_params))
 
 
+def _log_compiles(path: str) -> None:
+    """Append one line per XLA compile, "seconds<TAB>function<TAB>test", to `path`
+    (SNAKE_MJX_COMPILE_LOG=path pytest ...): where CI's compile time goes. Compiles inside a
+    test's subprocesses (the CLI tests) are not seen; their time is in the test's duration."""
+    from jax import monitoring
+
+    def listener(event, seconds, **kw):
+        if event == "/jax/core/compile/backend_compile_duration":
+            test = os.environ.get("PYTEST_CURRENT_TEST", "?").split(" ")[0]
+            with open(path, "a") as f:
+                f.write(f"{seconds:.2f}\t{kw.get('fun_name', '?')}\t{test}\n")
+
+    monitoring.register_event_duration_secs_listener(listener)
+
+
+if os.environ.get("SNAKE_MJX_COMPILE_LOG"):
+    _log_compiles(os.environ["SNAKE_MJX_COMPILE_LOG"])
+
+
 reference_run = run_targets_c  # plain MuJoCo (C) on the full static field (reference.py)
 
 
