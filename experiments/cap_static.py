@@ -42,7 +42,8 @@ def mjx_at_rest(cap: int, E: float) -> dict:
     sim = Simulator(cfg)
     mx = sim.model_for(sim.default_params)
     t0 = time.perf_counter()
-    state, tr = ChunkRunner(sim, 200).run(mx, sim.init(mx), np.zeros((REST_STEPS, 14), np.float32))
+    runner = ChunkRunner(sim, 200)
+    state, tr = runner.run(mx, runner.init(mx), np.zeros((REST_STEPS, 14), np.float32))
     dist = np.asarray(state.data._impl.contact.dist)
     return {"cap": cap, "E": E, "sinkage_m": float(sinkage(cfg, tr.com[-1, 2])),
             "contacts_kept": int(dist.size), "contacts_pressing": int((dist < 0).sum()),

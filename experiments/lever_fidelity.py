@@ -87,7 +87,7 @@ def compare(cfg: ModelConfig, targets, com_ref, tac_ref, base_dt: float) -> dict
     mx = sim.model_for(sim.default_params)
     runner = ChunkRunner(sim, math.gcd(len(targets), 100))  # 500 steps at dt = 4 ms, 250 at 8, 166 at 12
     t0 = time.perf_counter()
-    state, tr = runner.run(mx, sim.init(mx), targets)
+    state, tr = runner.run(mx, runner.init(mx), targets)
     seconds = time.perf_counter() - t0
     path = np.linalg.norm(np.diff(com_ref[:, :2], axis=0), axis=1).sum()
     deviation = np.linalg.norm(tr.com[:, :2] - com_ref[:, :2], axis=1).max()

@@ -326,11 +326,12 @@ def _repeat_stages(mx, stages, steps: int, scoped: bool = False):
 
 
 def rest_state(sim, mx, batch: int):
-    """A batch of `batch` straight robots at rest on the floor (`Simulator.init`), on the device."""
+    """A batch of `batch` straight robots at rest on the floor (`Simulator.init`), on the device;
+    jitted, since MJX run eagerly goes op by op (minutes on the soft floor, sim.ChunkRunner)."""
     import jax
     import jax.numpy as jnp
 
-    return jax.device_put(jax.vmap(lambda _: sim.init(mx))(jnp.arange(batch)), jax.devices()[0])
+    return jax.device_put(jax.jit(jax.vmap(lambda _: sim.init(mx)))(jnp.arange(batch)), jax.devices()[0])
 
 
 def in_contact_state(sim, mx, batch: int):

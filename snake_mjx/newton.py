@@ -195,14 +195,21 @@ def euler(m: mjx.Model, d: mjx.Data, arrow: ArrowLayout) -> mjx.Data:
     return mjx_forward._advance(m, d, d.act_dot, qacc)
 
 
-def step(m: mjx.Model, d: mjx.Data, arrow: ArrowLayout, loop: str = "while",
-         line_search: str = "zoom", schur_solve: str = "cholesky") -> mjx.Data:
-    """`mjx.step` (forward dynamics, then semi-implicit Euler) with the constraint rows in the arrow
-    split, the arrow Newton solve and the arrow Euler update. The dense efc_J is not formed:
-    Data's efc_J is left as it came in (`Simulator.init` zeroes it for the arrow step)."""
-    if m.opt.integrator != mujoco.mjtIntegrator.mjINT_EULER:
-        raise ValueError("newton.step integrates with Euler only")
+def forward(m: mjx.Model, d: mjx.Data, arrow: ArrowLayout, loop: str = "while",
+            line_search: str = "zoom", schur_solve: str = "cholesky") -> mjx.Data:
+    """`mjx.forward` with the constraint rows in the arrow split and the arrow Newton solve:
+    positions, contacts, smooth forces, constraint forces and accelerations, no integration.
+    The dense efc_J and MJX's factorisation of M (qLD) are not formed: Data's are left as they
+    came in."""
     d, rows = smooth_dynamics(m, d, arrow)
     d = solve(m, d, arrow, rows, loop, line_search, schur_solve)
-    d = mjx.sensor_acc(m, d)
-    return euler(m, d, arrow)
+    return mjx.sensor_acc(m, d)
+
+
+def step(m: mjx.Model, d: mjx.Data, arrow: ArrowLayout, loop: str = "while",
+         line_search: str = "zoom", schur_solve: str = "cholesky") -> mjx.Data:
+    """`mjx.step` (forward dynamics, then semi-implicit Euler) in the arrow split: `forward`,
+    then the arrow Euler update."""
+    if m.opt.integrator != mujoco.mjtIntegrator.mjINT_EULER:
+        raise ValueError("newton.step integrates with Euler only")
+    return euler(m, forward(m, d, arrow, loop, line_search, schur_solve), arrow)

@@ -78,12 +78,19 @@ class Simulator:
         if self.pool is not None:
             d = mjx.kinematics(mx, d)
             d, pool = self.pool.update(d, self.pool.init())
-            d = mjx.forward(self.pool.place(mx, pool), d)
-        if self.arrow is not None:  # the arrow step never forms the dense efc_J nor MJX's
-            # factorisation of M (qLD: arrow.solve_mass): zero, not stale
-            d = d.tree_replace({f"_impl.{name}": jnp.zeros_like(getattr(d._impl, name))
-                                for name in ("efc_J", "qLD", "qLDiagInv")})
+            d = self.forward(self.pool.place(mx, pool), d)
         return SimState(d, pool)
+
+    def forward(self, mx: mjx.Model, d: mjx.Data) -> mjx.Data:
+        """`mjx.forward` as `step` computes it: with the arrow step, its own forward dynamics
+        (`newton.forward`), which leaves make_data's zero efc_J and qLD as they are. Not MJX's
+        dense forward beside the arrow step: that put a second copy of MJX's heavy passes in
+        every soft program (on a 2-core CPU jit(init) compiled in 144 s with it, 108 s without,
+        a soft population in 244 s and 204 s, with the same scores to the bit)."""
+        if self.arrow is None:
+            return mjx.forward(mx, d)
+        sc = self.cfg.sim
+        return newton.forward(mx, d, self.arrow, sc.solver_loop, sc.line_search, sc.schur_solve)
 
     def servo_velocity(self, d: mjx.Data, joint_target: jax.Array) -> jax.Array:
         """CoppeliaSim's P-only position control: v = P * error / dyn_dt, clamped (Sec. 2.1.1)."""
@@ -168,12 +175,15 @@ class ChunkRunner:
     """A jitted `run_targets` over fixed-length chunks, so one compilation serves any horizon.
 
     `run(mx, state, targets)` splits targets (T, n_joints) into chunks of `chunk` steps (T must
-    be a multiple of `chunk`) and concatenates the traces on the host.
+    be a multiple of `chunk`) and concatenates the traces on the host. `init(mx)` is
+    `Simulator.init` jitted: called eagerly, MJX runs op by op, and on the soft floor that took
+    255 s the first time and 59 s every later time on a 2-core CPU, against one compile.
     """
 
     def __init__(self, sim: "Simulator", chunk: int):
         self.sim, self.chunk = sim, chunk
         self._run = jax.jit(lambda mx, s, t: run_targets(sim, mx, s, t))
+        self.init = jax.jit(sim.init)
 
     def run(self, mx: mjx.Model, state: SimState, targets) -> tuple[SimState, StepTrace]:
         targets = jnp.asarray(targets, jnp.float32)

@@ -41,7 +41,7 @@ class Bundle:
 
     def run(self, targets, mx=None, state=None):
         mx = self.mx if mx is None else mx
-        state = self.sim.init(mx) if state is None else state
+        state = self.runner.init(mx) if state is None else state
         return self.runner.run(mx, state, targets)
 
 

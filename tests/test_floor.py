@@ -112,7 +112,7 @@ def test_dragged_two_metres_stays_on_single_blocks(soft):
         return s, (tr.com, tr.support_force, _duplicate_cells(s.pool))
 
     run = jax.jit(lambda s: jax.lax.scan(body, s, None, length=250))
-    state = jax.device_put(sim.init(mx), jax.devices()[0])
+    state = jax.device_put(soft.runner.init(mx), jax.devices()[0])
     start = np.asarray(state.data.xipos[lay.link_body].mean(0))
     coms, support, dups = [], [], []
     for _ in range(20):
