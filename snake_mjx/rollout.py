@@ -61,6 +61,7 @@ class Rollout:
         self.dt = dt
         self.n_steps = int(round(objective.duration / dt))
         self.n_settle = int(round(objective.settle_time / dt))
+        self._segment_programs = {}  # population_in_segments' jitted programs (_segment_program)
 
     def model_and_network(self, params: jax.Array, floor: Optional[FloorParams] = None):
         """The floor's model and the individual's Matsuoka network (both cheap to rebuild)."""
@@ -178,34 +179,43 @@ class Rollout:
         each, so a long rollout can report progress (the searches report per generation; five
         30 s soft rollouts on a 2-core CPU run for ~7 minutes). The same steps in the same order:
         the same Score as `population` to float rounding. Compiles a start, a segment (and a
-        shorter last one when `segment_steps` does not divide the steps) and a finish program."""
+        shorter last one when `segment_steps` does not divide the steps) and a finish program,
+        once per Rollout (`_segment_program`)."""
         if segment_steps < 1:
             raise ValueError(f"segment_steps must be at least 1, got {segment_steps}")
-        axes = (0, 0, _floor_axis(floor))
-
-        def begin(p, k, fl):
-            return self.begin(p, k, fl)[2]
-
-        def segment(n):
-            def one(p, fl, c):
-                mx, net = self.model_and_network(p, fl)
-                return self.advance(mx, net, feedback, c, n)[0]
-            return jax.jit(jax.vmap(one, in_axes=(0, axes[2], 0)))
-
-        def end(p, fl, c):
-            return self.finish(self.model_and_network(p, fl)[0], c)
-
-        carry = jax.jit(jax.vmap(begin, in_axes=axes))(params, keys, floor)
-        programs, done, total = {}, 0, self.n_settle + self.n_steps
+        axis = _floor_axis(floor)
+        begin, end = self._segment_program("begin", axis), self._segment_program("end", axis)
+        carry = begin(params, keys, floor)
+        done, total = 0, self.n_settle + self.n_steps
         while done < total:
             n = min(segment_steps, total - done)
-            if n not in programs:
-                programs[n] = segment(n)
-            carry = jax.block_until_ready(programs[n](params, floor, carry))
+            carry = jax.block_until_ready(self._segment_program(("advance", n, feedback), axis)(params, floor, carry))
             done += n
             if on_segment is not None:
                 on_segment(done, total)
-        return jax.jit(jax.vmap(end, in_axes=(0, axes[2], 0)))(params, floor, carry)
+        return end(params, floor, carry)
+
+    def _segment_program(self, what, floor_axis: Optional[int]):
+        """population_in_segments' jitted programs, built once per Rollout: "begin", "end" or
+        ("advance", n_steps, feedback), vmapped over individuals (and floors on `floor_axis`).
+        A later call, or a run whose last segment is shorter, reuses what was compiled."""
+        programs = self._segment_programs
+        if (what, floor_axis) not in programs:
+            if what == "begin":
+                fn = lambda p, k, fl: self.begin(p, k, fl)[2]  # noqa: E731
+                axes = (0, 0, floor_axis)
+            elif what == "end":
+                fn = lambda p, fl, c: self.finish(self.model_and_network(p, fl)[0], c)  # noqa: E731
+                axes = (0, floor_axis, 0)
+            else:
+                _, n, feedback = what
+
+                def fn(p, fl, c):
+                    mx, net = self.model_and_network(p, fl)
+                    return self.advance(mx, net, feedback, c, n)[0]
+                axes = (0, floor_axis, 0)
+            programs[(what, floor_axis)] = jax.jit(jax.vmap(fn, in_axes=axes))
+        return programs[(what, floor_axis)]
 
 
 def _floor_axis(floor: Optional[FloorParams]) -> Optional[int]:

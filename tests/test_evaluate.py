@@ -16,7 +16,7 @@ HARD = ROOT / "experiments" / "params" / "table1_hard.json"
 def test_evaluate_cli_writes_runs(tmp_path, capsys):
     out = tmp_path / "eval.json"
     assert main(["--floor", "hard", "--params", str(HARD), "--duration", "0.2", "--runs", "2",
-                 "--seed", "3", "--out", str(out), "--progress-every", "0.1"]) == 0
+                 "--seed", "3", "--out", str(out), "--progress-every", "0.15"]) == 0
     res = json.loads(out.read_text())
     assert len(res["runs"]) == 2 and res["floor"] == "hard" and res["feedback"] is True
     for r in res["runs"]:
@@ -27,8 +27,11 @@ def test_evaluate_cli_writes_runs(tmp_path, capsys):
     printed = capsys.readouterr()
     assert "mean" in printed.out
     progress = [line for line in printed.err.splitlines() if "simulated" in line]
-    # every 0.1 s of the 0.25 s of settling and T = 0.2 s, the last segment shorter
-    assert len(progress) == 5 and progress[-1].startswith("t =    0.45 / 0.45 s simulated")
+    # every 0.15 s of the 0.25 s of settling and T = 0.2 s: three segments of one compiled
+    # program (a shorter last segment is tests/test_rollout.py's), the first with the compiles,
+    # the later ones with the time left
+    assert len(progress) == 3 and progress[-1].startswith("t =    0.45 / 0.45 s simulated")
+    assert "compiles included" in progress[0] and all("s left" in line for line in progress[1:])
     assert "0.25 s of settling, then T = 0.2 s" in printed.err
 
 

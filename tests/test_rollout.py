@@ -56,9 +56,10 @@ def test_individual_alone_equals_inside_batch_and_is_deterministic(hard_rollout)
 def test_population_in_segments_equals_one_call(hard_rollout):
     """The segmented population (evaluate's progress reports) runs the same steps in the same
     order whatever the segment length, with the callback told each step count (settling
-    included, so the first segment ends inside it): segments of
-    250 steps and one segment of the whole horizon give bit-identical Scores (the segment
-    programs differ only in their trip count; measured equal at 125, 250 and 500). Against
+    included, so the first segment ends inside it): segments of 250 steps (250, 250, 125) and of
+    125 give bit-identical Scores (the segment programs differ only in their trip count;
+    measured equal at 125, 250, 500 and the whole 625), the second run from the programs the
+    first compiled (its last segment's, and its start and finish). Against
     `population`'s single device call the programs differ, and the hard floor's contact forces
     amplify their rounding (as the test above says of batch sizes): the Table 1 individual's f
     differed by 1.2e-4 on one CI host and 4.4e-3 on another (V by 7.0e-3; random individuals up
@@ -73,10 +74,12 @@ def test_population_in_segments_equals_one_call(hard_rollout):
                                                 on_segment=lambda done, total: seen.append((done, total)))
     assert seen == [(250, n), (500, n), (n, n)]
     assert np.isfinite(parts.f).all() and not parts.diverged.any()
-    one_segment = hard_rollout.population_in_segments(params, keys, feedback=False, segment_steps=n)
+    compiled = len(hard_rollout._segment_programs)
+    fifths = hard_rollout.population_in_segments(params, keys, feedback=False, segment_steps=125)
+    assert len(hard_rollout._segment_programs) == compiled == 4  # start, 250, 125, finish
     whole = hard_rollout.population_nofb_jit(params, keys)
     for field in ("f", "V", "P", "W", "displacement"):
-        np.testing.assert_array_equal(np.asarray(getattr(parts, field)), np.asarray(getattr(one_segment, field)))
+        np.testing.assert_array_equal(np.asarray(getattr(parts, field)), np.asarray(getattr(fifths, field)))
         assert float(getattr(parts, field)[3]) == pytest.approx(float(getattr(whole, field)[3]), rel=3e-2)
     with pytest.raises(ValueError, match="segment_steps"):
         hard_rollout.population_in_segments(params, keys, segment_steps=0)
