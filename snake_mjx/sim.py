@@ -187,9 +187,14 @@ class ChunkRunner:
 
     def run(self, mx: mjx.Model, state: SimState, targets) -> tuple[SimState, StepTrace]:
         targets = jnp.asarray(targets, jnp.float32)
-        # Commit the state to the device: jit keys its cache on committed-ness, so a fresh
-        # (uncommitted) state would compile the chunk twice, once for it and once for its output.
-        state = jax.device_put(state, jax.devices()[0])
+        # Commit the state and the model's arrays to the device: jit keys its cache on
+        # committed-ness, so a fresh (uncommitted) state would compile the chunk twice, once for it
+        # and once for its output, and so did a model with one field replaced by a new array
+        # (put_model's are committed). The model's numpy fields stay numpy (MJX reads them on the
+        # host while tracing).
+        device = jax.devices()[0]
+        state = jax.device_put(state, device)
+        mx = jax.tree.map(lambda x: jax.device_put(x, device) if isinstance(x, jax.Array) else x, mx)
         if targets.shape[0] % self.chunk:
             raise ValueError(f"{targets.shape[0]} steps is not a multiple of chunk {self.chunk}")
         traces = []

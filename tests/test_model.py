@@ -84,6 +84,8 @@ def test_servo_torque_never_exceeds_limit_under_load(hard):
     assert tau.max() <= ROBOT.max_torque * (1 + 1e-5)
     assert tau[:, 6].max() >= ROBOT.max_torque * 0.99  # the limit is reached, not avoided
     assert np.abs(tr.joint_vel).max() <= ROBOT.max_speed * 1.02
+    # the floating robot's model (gravity replaced by a new array) and this one ran one program
+    assert hard.runner._run._cache_size() == 1
 
 
 def test_a_contact_cap_on_the_soft_floor_warns():

@@ -251,7 +251,9 @@ def test_corrupt_checkpoint_falls_back_to_the_previous(tmp_path):
 def test_cli_end_to_end_on_the_hard_floor(tmp_path):
     """The real rollout: every output file is written, and re-running continues the search."""
     out = tmp_path / "cli"
-    env = dict(os.environ, JAX_COMPILATION_CACHE_DIR=str(tmp_path / "jax_cache"))
+    # the session's compilation cache (conftest.py): the second run compiles nothing, and the
+    # top view's traced rollout is the same program as tests/test_render.py's reference rollout
+    env = dict(os.environ)
     def cmd(generations, *extra):
         return [sys.executable, "-m", "snake_mjx.search", "--population", "4", "--generations",
                 str(generations), "--duration", "1", "--out", str(out), *extra]
