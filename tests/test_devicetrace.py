@@ -69,7 +69,9 @@ def test_each_stage_names_its_costliest_operations():
 
 @pytest.fixture(scope="module")
 def traced(tmp_path_factory):
-    """A scan of two scoped stages, one 512x the other's multiply-adds, traced on the CPU."""
+    """A scan of two scoped stages, one 4096x the other's multiply-adds, traced on the CPU (at
+    512x, 32 against 256 wide, a loaded 2-core CI host once timed the small stage at 0.41 ms a
+    step, the big one at 0.99: the small kernels' fixed cost, not their work)."""
 
     def body(carry, _):
         small, big = carry
@@ -81,7 +83,7 @@ def traced(tmp_path_factory):
 
     steps = 4
     program = jax.jit(lambda c: jax.lax.scan(body, c, None, length=steps)[0])
-    args = ((jnp.eye(32) * 0.5, jnp.eye(256) * 0.5),)
+    args = ((jnp.eye(32) * 0.5, jnp.eye(512) * 0.5),)
     compiled = program.lower(*args).compile()
     scopes = {"snake_stage_0": "small", "snake_stage_1": "big"}
     return devicetrace.trace_program(compiled, args, steps, tmp_path_factory.mktemp("trace"), scopes), steps
