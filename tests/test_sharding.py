@@ -1,9 +1,11 @@
 """The population over several devices (issue 8), on CPU with 4 simulated host devices.
 
 Each run is a subprocess, since the device count is fixed when JAX starts. The hard floor (its
-step compiles in ~40 s on CPU against the soft floor's ~150 s; the sharding is the same code),
-feedback off and the horizon short, so that the comparison is about sharding and padding, not about how a
-different batch layout's float rounding grows through tactile feedback (tests/test_rollout.py).
+step compiles in ~40 s on CPU against the soft floor's ~150 s; the sharding is the same code), a
+6-link robot (`robot.n_links = 6`: MJX's passes compile per link, and the three searches took 343 s
+of a CI worker with 15 links, 127 s alone with 6), feedback off and the horizon short, so that the
+comparison is about sharding and padding, not about how a different batch layout's float
+rounding grows through tactile feedback (tests/test_rollout.py).
 
 What must be equal is the GA's trajectory: the genomes of every generation, bit for bit (a member
 scored on the wrong device slot, or a padded copy kept, changes the selection). The scores agree
@@ -30,7 +32,7 @@ from snake_mjx.cpg import PARAM_NAMES
 from snake_mjx.engine import HISTORY_FIELDS
 
 ARGS = ["--floor", "hard", "--population", "6", "--duration", "0.1", "--no-feedback", "--no-top-view",
-        "--set", "run.checkpoint_every=1"]  # 6 individuals on 4 devices: 2 padded members
+        "--set", "run.checkpoint_every=1", "--set", "robot.n_links=6"]  # 6 individuals on 4 devices: 2 padded members
 
 
 def search(out, generations, devices, cache):
