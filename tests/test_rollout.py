@@ -5,10 +5,11 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from snake_mjx.config import CPGConfig, ObjectiveConfig
+from snake_mjx.config import CPGConfig, FloorConfig, ModelConfig, ObjectiveConfig, RobotConfig
 from snake_mjx.ga import GENE_HIGH, GENE_LOW
 from snake_mjx.reference import Diverged, cpg_rollout_c, servo_step_c
 from snake_mjx.rollout import Rollout
+from snake_mjx.sim import Simulator
 from test_cpg import load_params
 
 DURATION = 1.0
@@ -16,10 +17,23 @@ DURATION = 1.0
 
 @pytest.fixture(scope="module")
 def hard_rollout(hard):
+    """The 15-link robot's 1 s rollout on the hard floor, one compiled program: the open-loop
+    single individual with its trace, which the numpy recomputation and plain MuJoCo check."""
     ro = Rollout(hard.sim, objective=ObjectiveConfig(duration=DURATION))
-    # one compiled single-individual program (open loop, traced) serves every test of one
-    # individual alone: each compile of a 1 s rollout is ~1 min of CI
     ro.trace_nofb_jit = jax.jit(lambda p, k: ro.single(p, k, feedback=False, trace=True))
+    return ro
+
+
+@pytest.fixture(scope="module")
+def short_rollout():
+    """The batch mechanics (alone against inside a batch, determinism, segments, the feedback
+    switch) on a 6-link robot on the hard floor: the same Rollout code at any length, and each
+    compile of a 1 s rollout of the 15-link robot is ~1 min of CI, of the 6-link one ~1/3 of
+    that (MJX's passes compile per link; tests/test_sharding.py). Seven programs: the single
+    individual, the batch of 8 open and closed loop, and the four segment programs."""
+    sim = Simulator(ModelConfig(robot=RobotConfig(n_links=6), floor=FloorConfig(kind="hard")))
+    ro = Rollout(sim, objective=ObjectiveConfig(duration=DURATION))
+    ro.single_nofb_jit = jax.jit(lambda p, k: ro.single(p, k, feedback=False))
     # feedback static, as the search compiles it (engine.py): a traced switch would save a compile
     # but is another program, and on the hard floor another program is another draw (README,
     # "Known limits": its Table 1 score moved 7% open loop after 1 s)
@@ -32,28 +46,28 @@ def random_params(key, n):
     return GENE_LOW + (GENE_HIGH - GENE_LOW) * jax.random.uniform(key, (n, 10))
 
 
-def test_individual_alone_equals_inside_batch_and_is_deterministic(hard_rollout):
+def test_individual_alone_equals_inside_batch_and_is_deterministic(short_rollout):
     """Feedback is cut here: on the hard floor the per-link contact forces of a rigid chain on a
     plane are nearly indeterminate, and with feedback on the closed loop amplifies the rounding
     differences between a batch of 1 and of 8 (one individual's f differed by 24% after 1 s,
     another by 4e-5). Without feedback the same programs agree to float tolerance."""
     params = random_params(jax.random.PRNGKey(1), 8).at[3].set(load_params("hard"))
     keys = jax.random.split(jax.random.PRNGKey(2), 8)
-    batch = hard_rollout.population_nofb_jit(params, keys)
-    alone, _ = hard_rollout.trace_nofb_jit(params[3], keys[3])
+    batch = short_rollout.population_nofb_jit(params, keys)
+    alone = short_rollout.single_nofb_jit(params[3], keys[3])
     assert np.isfinite(batch.f).all() and not batch.diverged.any()
     assert float(alone.f) == pytest.approx(float(batch.f[3]), rel=1e-4)
     assert float(alone.V) == pytest.approx(float(batch.V[3]), rel=1e-4)
-    again = hard_rollout.population_nofb_jit(params, keys)
+    again = short_rollout.population_nofb_jit(params, keys)
     np.testing.assert_array_equal(np.asarray(again.f), np.asarray(batch.f))
-    with_feedback = hard_rollout.population_jit(params, keys)  # deterministic with feedback too
-    np.testing.assert_array_equal(np.asarray(hard_rollout.population_jit(params, keys).f),
+    with_feedback = short_rollout.population_jit(params, keys)  # deterministic with feedback too
+    np.testing.assert_array_equal(np.asarray(short_rollout.population_jit(params, keys).f),
                                   np.asarray(with_feedback.f))
     # different individuals really score differently
     assert np.unique(np.asarray(batch.f)).size == 8
 
 
-def test_population_in_segments_equals_one_call(hard_rollout):
+def test_population_in_segments_equals_one_call(short_rollout):
     """The segmented population (evaluate's progress reports) runs the same steps in the same
     order whatever the segment length, with the callback told each step count (settling
     included, so the first segment ends inside it): segments of 250 steps (250, 250, 125) and of
@@ -67,22 +81,22 @@ def test_population_in_segments_equals_one_call(hard_rollout):
     integral restarted at a segment's start (each moves W or |d| by about half)."""
     params = random_params(jax.random.PRNGKey(1), 8).at[3].set(load_params("hard"))
     keys = jax.random.split(jax.random.PRNGKey(2), 8)
-    n = hard_rollout.n_settle + hard_rollout.n_steps
-    assert hard_rollout.n_settle == 125 and n == 625  # 0.25 s of settling, then 1 s at dt 2 ms
+    n = short_rollout.n_settle + short_rollout.n_steps
+    assert short_rollout.n_settle == 125 and n == 625  # 0.25 s of settling, then 1 s at dt 2 ms
     seen = []
-    parts = hard_rollout.population_in_segments(params, keys, feedback=False, segment_steps=250,
+    parts = short_rollout.population_in_segments(params, keys, feedback=False, segment_steps=250,
                                                 on_segment=lambda done, total: seen.append((done, total)))
     assert seen == [(250, n), (500, n), (n, n)]
     assert np.isfinite(parts.f).all() and not parts.diverged.any()
-    compiled = len(hard_rollout._segment_programs)
-    fifths = hard_rollout.population_in_segments(params, keys, feedback=False, segment_steps=125)
-    assert len(hard_rollout._segment_programs) == compiled == 4  # start, 250, 125, finish
-    whole = hard_rollout.population_nofb_jit(params, keys)
+    compiled = len(short_rollout._segment_programs)
+    fifths = short_rollout.population_in_segments(params, keys, feedback=False, segment_steps=125)
+    assert len(short_rollout._segment_programs) == compiled == 4  # start, 250, 125, finish
+    whole = short_rollout.population_nofb_jit(params, keys)
     for field in ("f", "V", "P", "W", "displacement"):
         np.testing.assert_array_equal(np.asarray(getattr(parts, field)), np.asarray(getattr(fifths, field)))
         assert float(getattr(parts, field)[3]) == pytest.approx(float(getattr(whole, field)[3]), rel=3e-2)
     with pytest.raises(ValueError, match="segment_steps"):
-        hard_rollout.population_in_segments(params, keys, segment_steps=0)
+        short_rollout.population_in_segments(params, keys, segment_steps=0)
 
 
 def test_work_and_speed_match_numpy_recomputation_from_traces(hard_rollout):
@@ -138,16 +152,16 @@ def test_plain_mujoco_reset_is_an_error_not_a_restart(hard):
         servo_step_c(hard.cfg, lay, m, d, np.zeros(lay.n_joints))
 
 
-def test_feedback_off_ignores_sensor_weights(hard_rollout):
+def test_feedback_off_ignores_sensor_weights(short_rollout):
     """Two individuals that differ only in their sensor weights, in the batch of 8 that the tests
     above compiled (six random ones beside them)."""
     base = jnp.asarray(load_params("soft"))
     other = base.at[6:].set(jnp.array([0.2, -0.2, 0.15, -0.1]))
     params = random_params(jax.random.PRNGKey(3), 8).at[0].set(base).at[1].set(other)
     keys = jnp.stack([jax.random.PRNGKey(0)] * 8)
-    off = hard_rollout.population_nofb_jit(params, keys)
+    off = short_rollout.population_nofb_jit(params, keys)
     np.testing.assert_array_equal(np.asarray(off.f[0]), np.asarray(off.f[1]))
-    on = hard_rollout.population_jit(params, keys)
+    on = short_rollout.population_jit(params, keys)
     assert float(on.f[0]) != float(on.f[1])  # with feedback the weights do matter
 
 
