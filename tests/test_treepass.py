@@ -108,4 +108,5 @@ def test_tree_passes_equal_mjx_passes_on_the_soft_floor():
     sim, m, d = test_newton._pressed()
     d = d.replace(qpos=d.qpos.at[sim.layout.joint_qpos].add(0.2))
     _compare(m, d, sim.arrow.tree)
-    assert sim.arrow.tree.tree_body.size == 16  # the world and the 15 links; the rest are leaves
+    # the world and the robot's links (test_newton's N_LINKS); the blocks are leaves
+    assert sim.arrow.tree.tree_body.size == 1 + test_newton.N_LINKS
