@@ -19,16 +19,21 @@ from snake_mjx.sensors import link_frame_force, tactile
 
 CFG = ModelConfig(floor=FloorConfig(kind="hard"))
 PUSH = 20.0  # N
+# The probe has a contact pair with each of these links whichever it pushes, so that every probe
+# model has the same structure and `settle` compiles once (a pair is a static model field).
+PROBED_LINKS = (0, 2)
 
 
 def _probe_model(link: int, probe_pos, push_dir):
+    assert link in PROBED_LINKS
     xml = build_mjcf(CFG).replace('<freejoint name="root"/>', "")
     x0, _, z0 = initial_link_centres(CFG)[0]
     xml = xml.replace(f'<body name="link_0" pos="{x0} 0 {z0}">', f'<body name="link_0" pos="{x0} 0 {z0 + 0.3}">')
     probe = (f'    <body name="probe" pos="{probe_pos[0]} {probe_pos[1]} {probe_pos[2] + 0.3}"><freejoint/>'
              '<geom name="probe" type="sphere" size="0.02" mass="0.1"/></body>\n  </worldbody>')
     xml = xml.replace("  </worldbody>", probe, 1)
-    xml = xml.replace("  </contact>", f'    <pair geom1="probe" geom2="capsule_{link}" condim="3"/>\n  </contact>')
+    pairs = "".join(f'    <pair geom1="probe" geom2="capsule_{k}" condim="3"/>\n' for k in PROBED_LINKS)
+    xml = xml.replace("  </contact>", pairs + "  </contact>")
     xml = xml.replace('gravity="0 0 -9.81"', 'gravity="0 0 0"')
     m = mujoco.MjModel.from_xml_string(xml)
     lay = make_layout(m, CFG)
@@ -41,6 +46,8 @@ def _probe_model(link: int, probe_pos, push_dir):
 
 @pytest.fixture(scope="module")
 def settle():
+    """150 steps of MJX, compiled once for every probe model (PROBED_LINKS)."""
+
     @jax.jit
     def run(mx, d):
         d = jax.lax.scan(lambda d, _: (mjx.step(mx, d), None), d, None, length=150)[0]
@@ -68,6 +75,7 @@ def test_axial_push_reads_zero(settle):
     tip = head[0] + CFG.robot.joint_spacing / 2
     mx, d, lay = _probe_model(0, (tip + 0.02, 0.0, head[2]), (-1.0, 0.0, 0.0))
     d = settle(mx, d)
+    assert settle._cache_size() == 1  # the radial test's program (PROBED_LINKS), if it ran first
     f = np.asarray(link_frame_force(mx, d, lay))[0]
     assert abs(f[0]) == pytest.approx(PUSH, rel=0.02)  # the force is there, along the axis
     # ~0: what remains (3% seen) is the probe starting to slide off the rounded cap
