@@ -106,16 +106,20 @@ def reference_motion(motion_targets):
 # The longest files first: `make test` runs two xdist workers that take whole files (loadfile) in
 # collection order (`--no-loadscope-reorder`: xdist would otherwise queue files by their number of
 # tests, and test_sharding.py, 2 tests and ~3 min, ran last), so a long file collected last cannot
-# leave one worker idle at the end. Seconds of a fresh-clone CI run (session 16) in the comments;
-# the order inside a file is kept.
-LONGEST_FIRST = ("test_sweep.py",  # ~440
-                 "test_newton.py",  # ~300
-                 "test_floor.py",  # ~290
-                 "test_sharding.py",  # ~170
-                 "test_search.py",  # ~165
-                 "test_rollout.py",  # ~160
-                 "test_evaluate.py", "test_render.py", "test_sensors.py", "test_model.py",
-                 "test_rolling.py", "test_devicetrace.py")
+# leave one worker idle at the end. Seconds in the comments: each file alone on a 2-core host in
+# session 29 (the files it moved to shorter robots) or its share of that session's fresh-clone CI
+# run scaled by 0.7 (about what two workers side by side cost each other); the order inside a
+# file is kept.
+LONGEST_FIRST = ("test_newton.py",  # ~440
+                 "test_rollout.py",  # ~250
+                 "test_search.py",  # ~240
+                 "test_sweep.py",  # ~235
+                 "test_floor.py",  # ~205
+                 "test_treepass.py",  # ~145
+                 "test_sharding.py",  # ~130
+                 "test_devicetrace.py",  # ~105
+                 "test_render.py",  # ~85
+                 "test_evaluate.py", "test_model.py", "test_rolling.py", "test_sensors.py")
 
 
 def pytest_collection_modifyitems(items):
