@@ -49,8 +49,8 @@ def random_params(key, n):
 def test_individual_alone_equals_inside_batch_and_is_deterministic(short_rollout):
     """Feedback is cut here: on the hard floor the per-link contact forces of a rigid chain on a
     plane are nearly indeterminate, and with feedback on the closed loop amplifies the rounding
-    differences between a batch of 1 and of 8 (one individual's f differed by 24% after 1 s,
-    another by 4e-5). Without feedback the same programs agree to float tolerance."""
+    differences between a batch of 1 and of 8 (on the 15-link robot one individual's f differed
+    by 24% after 1 s, another by 4e-5). Without feedback the same programs agree to float tolerance."""
     params = random_params(jax.random.PRNGKey(1), 8).at[3].set(load_params("hard"))
     keys = jax.random.split(jax.random.PRNGKey(2), 8)
     batch = short_rollout.population_nofb_jit(params, keys)
@@ -75,9 +75,9 @@ def test_population_in_segments_equals_one_call(short_rollout):
     measured equal at 125, 250, 500 and the whole 625), the second run from the programs the
     first compiled (its last segment's, and its start and finish). Against
     `population`'s single device call the programs differ, and the hard floor's contact forces
-    amplify their rounding (as the test above says of batch sizes): the Table 1 individual's f
-    differed by 1.2e-4 on one CI host and 4.4e-3 on another (V by 7.0e-3; random individuals up
-    to 30%), so one call is matched to 3e-2, which still catches a lost segment or a power
+    amplify their rounding (as the test above says of batch sizes): on the 15-link robot the
+    Table 1 individual's f differed by 1.2e-4 on one CI host and 4.4e-3 on another (V by 7.0e-3;
+    random individuals up to 30%), so one call is matched to 3e-2, which still catches a lost segment or a power
     integral restarted at a segment's start (each moves W or |d| by about half)."""
     params = random_params(jax.random.PRNGKey(1), 8).at[3].set(load_params("hard"))
     keys = jax.random.split(jax.random.PRNGKey(2), 8)
