@@ -15,7 +15,7 @@ import copy  # noqa: E402
 import numpy as np
 import pytest
 
-from snake_mjx.config import FloorConfig, ModelConfig, SimConfig
+from snake_mjx.config import FloorConfig, ModelConfig, RobotConfig, SimConfig
 from snake_mjx.reference import run_targets_c
 from snake_mjx.scripted import sidewinding_targets
 from snake_mjx.sim import ChunkRunner, Simulator
@@ -23,6 +23,11 @@ from snake_mjx.sim import ChunkRunner, Simulator
 CHUNK = 200  # steps per jitted chunk (0.4 s at dt = 2 ms)
 SETTLE_STEPS = 400  # 0.8 s: blocks (time constant 12 ms) and robot are at rest well before
 MOTION_STEPS = 1000  # 2 s of the scripted sidewinding pattern
+# The robot of the tests whose subject is the same code at any length (batching, segments,
+# sharding, the sweeps' floor plumbing): MJX's passes compile per link (a 1 s hard rollout of one
+# individual: 41 s with 15 links, 21 s with 8), and those files took most of a CI worker's time
+# with the 15-link robot (docs/benchmarks.md, session 29). Its physics keeps the 15-link robot.
+SHORT_ROBOT = RobotConfig(n_links=6)
 
 
 class Bundle:

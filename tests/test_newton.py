@@ -16,9 +16,9 @@ from mujoco.mjx._src import support
 
 from snake_mjx import arrow, bench, linesearch, newton, smooth
 from snake_mjx.config import ModelConfig, RobotConfig, SimConfig
-
-N_LINKS = 8
 from snake_mjx.sim import Simulator, SimState
+
+N_LINKS = 8  # the pressed state's robot (_pressed)
 
 
 def _pressed(condim: int = 3, slots_per_link: int = 12):

@@ -5,11 +5,12 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from snake_mjx.config import CPGConfig, FloorConfig, ModelConfig, ObjectiveConfig, RobotConfig
+from snake_mjx.config import CPGConfig, FloorConfig, ModelConfig, ObjectiveConfig
 from snake_mjx.ga import GENE_HIGH, GENE_LOW
 from snake_mjx.reference import Diverged, cpg_rollout_c, servo_step_c
 from snake_mjx.rollout import Rollout
 from snake_mjx.sim import Simulator
+from conftest import SHORT_ROBOT
 from test_cpg import load_params
 
 DURATION = 1.0
@@ -27,11 +28,10 @@ def hard_rollout(hard):
 @pytest.fixture(scope="module")
 def short_rollout():
     """The batch mechanics (alone against inside a batch, determinism, segments, the feedback
-    switch) on a 6-link robot on the hard floor: the same Rollout code at any length, and each
-    compile of a 1 s rollout of the 15-link robot is ~1 min of CI, of the 6-link one ~1/3 of
-    that (MJX's passes compile per link; tests/test_sharding.py). Seven programs: the single
-    individual, the batch of 8 open and closed loop, and the four segment programs."""
-    sim = Simulator(ModelConfig(robot=RobotConfig(n_links=6), floor=FloorConfig(kind="hard")))
+    switch) on conftest's SHORT_ROBOT on the hard floor: the same Rollout code at any length, at
+    about a third of the 15-link robot's compile time. Seven programs: the single individual,
+    the batch of 8 open and closed loop, and the four segment programs."""
+    sim = Simulator(ModelConfig(robot=SHORT_ROBOT, floor=FloorConfig(kind="hard")))
     ro = Rollout(sim, objective=ObjectiveConfig(duration=DURATION))
     ro.single_nofb_jit = jax.jit(lambda p, k: ro.single(p, k, feedback=False))
     # feedback static, as the search compiles it (engine.py): a traced switch would save a compile

@@ -2,8 +2,8 @@
 
 Each run is a subprocess, since the device count is fixed when JAX starts. The hard floor (its
 step compiles in ~40 s on CPU against the soft floor's ~150 s; the sharding is the same code), a
-6-link robot (`robot.n_links = 6`: MJX's passes compile per link, and the three searches took 343 s
-of a CI worker with 15 links, 127 s alone with 6), feedback off and the horizon short, so that the
+short robot (conftest's SHORT_ROBOT, 6 links: the three searches took 343 s of a CI worker with
+15 links, 127 s alone with 6), feedback off and the horizon short, so that the
 comparison is about sharding and padding, not about how a different batch layout's float
 rounding grows through tactile feedback (tests/test_rollout.py).
 
@@ -30,9 +30,11 @@ import pytest
 from snake_mjx.checkpoint import Checkpoints
 from snake_mjx.cpg import PARAM_NAMES
 from snake_mjx.engine import HISTORY_FIELDS
+from conftest import SHORT_ROBOT
 
+# 6 individuals on 4 devices: 2 padded members
 ARGS = ["--floor", "hard", "--population", "6", "--duration", "0.1", "--no-feedback", "--no-top-view",
-        "--set", "run.checkpoint_every=1", "--set", "robot.n_links=6"]  # 6 individuals on 4 devices: 2 padded members
+        "--set", "run.checkpoint_every=1", "--set", f"robot.n_links={SHORT_ROBOT.n_links}"]
 
 
 def search(out, generations, devices, cache):

@@ -13,22 +13,21 @@ import numpy as np
 import pytest
 
 from snake_mjx import engine, sweep
-from snake_mjx.config import (FloorConfig, GAConfig, ModelConfig, ObjectiveConfig, RobotConfig, RunConfig,
-                              SearchConfig)
+from snake_mjx.config import FloorConfig, GAConfig, ModelConfig, ObjectiveConfig, RunConfig, SearchConfig
 from snake_mjx.params import load_params
 from snake_mjx.rollout import Rollout
 from snake_mjx.sim import Simulator
 from snake_mjx.sweep import (Floor, SweepEvaluator, floor_params_of, group_cfg, main, parse_moduli,
                              per_floor_params)
+from conftest import SHORT_ROBOT
 
 SHORT = ObjectiveConfig(duration=0.1, settle_time=0.2)
 SOFT_SHORT = ObjectiveConfig(duration=0.06, settle_time=0.1)  # 80 soft steps: CI time
 TABLE1_SOFT = "experiments/params/table1_soft.json"
 # What these tests check is where each floor's numbers go and how the sweep is batched, the same
-# code at any robot length; MJX's passes compile per link, and this file took 532 s of a
-# fresh-clone CI worker with the 15-link robot, 234 s alone with 6 links. The floor's own
-# fidelity is tests/test_floor.py's.
-ROBOT = RobotConfig(n_links=6)
+# code at any robot length: conftest's SHORT_ROBOT (this file took 532 s of a fresh-clone CI
+# worker with the 15-link robot, 234 s alone with 6 links). The floor's own fidelity is
+# tests/test_floor.py's.
 
 
 def test_parse_moduli():
@@ -46,7 +45,7 @@ def test_soft_sweep_applies_each_members_floor_and_never_recompiles():
     # 12 block slots per link and 6 links (nv 88, against 574 with 36 slots and 15 links): what
     # is checked is where each member's floor numbers go, not the floor's fidelity
     # (tests/test_floor.py); 167 s of a CI worker with 15 links and 12 slots, 71 s alone now
-    cfg = group_cfg(SearchConfig(robot=ROBOT, floor=FloorConfig(slots_per_link=12), objective=SOFT_SHORT), "soft")
+    cfg = group_cfg(SearchConfig(robot=SHORT_ROBOT, floor=FloorConfig(slots_per_link=12), objective=SOFT_SHORT), "soft")
     ev = SweepEvaluator(cfg)
     params = load_params(TABLE1_SOFT)
     swept = ev(params, floor_params_of(cfg, [Floor("soft", 3e3, 1.0), Floor("soft", 3e4, 1.0)]),
@@ -67,12 +66,13 @@ def test_hard_sweep_member_equals_a_single_floor_run():
     own floor is member k's. Feedback off: on the hard floor the rigid chain's contact forces
     are nearly indeterminate, so with feedback a batch of 2 and a batch of 1 round apart by
     several % within 0.1 s (README, "Known limits"), which is not what this test is about."""
-    cfg = group_cfg(SearchConfig(robot=ROBOT, objective=SHORT, run=RunConfig(feedback=False)), "hard")
+    cfg = group_cfg(SearchConfig(robot=SHORT_ROBOT, objective=SHORT, run=RunConfig(feedback=False)), "hard")
     params = load_params(TABLE1_SOFT)
     ev = SweepEvaluator(cfg)
     floors = floor_params_of(cfg, [Floor("hard", None, 0.4), Floor("hard", None, 1.0)])
     swept = ev(params, floors, runs=1, seed=0)
-    ro = Rollout(Simulator(ModelConfig(robot=ROBOT, floor=FloorConfig(kind="hard", friction=1.0))), cfg.cpg, SHORT)
+    model = ModelConfig(robot=SHORT_ROBOT, floor=FloorConfig(kind="hard", friction=1.0))
+    ro = Rollout(Simulator(model), cfg.cpg, SHORT)
     key = jax.random.split(jax.random.PRNGKey(0), 1)[0]
     alone = jax.jit(lambda p, k: ro.single(p, k, feedback=False))(jnp.asarray(params), key)
     assert float(swept.f[1, 0]) == pytest.approx(float(alone.f), rel=1e-4)
@@ -103,7 +103,7 @@ def test_per_floor_params_reads_a_search_sweeps_rows_by_floor(tmp_path):
 
 
 def hard_cfg(generations: int, **run) -> SearchConfig:
-    return SearchConfig(robot=ROBOT, objective=ObjectiveConfig(duration=0.2),
+    return SearchConfig(robot=SHORT_ROBOT, objective=ObjectiveConfig(duration=0.2),
                         ga=GAConfig(population=4, generations=generations, truncation_rank=2),
                         run=RunConfig(checkpoint_every=1, **run))
 
@@ -129,7 +129,7 @@ def test_robust_objective_is_the_mean_or_max_of_per_floor_f():
 
 def test_sweep_search_stops_on_sigterm_keeps_rows_and_resumes_exactly(tmp_path, capsys, monkeypatch):
     common = ["--E", "hard", "--friction", "0.5,1.0", "--mode", "search", "--population", "4",
-              "--duration", "0.2", "--set", "run.checkpoint_every=1", "--set", f"robot.n_links={ROBOT.n_links}"]
+              "--duration", "0.2", "--set", "run.checkpoint_every=1", "--set", f"robot.n_links={SHORT_ROBOT.n_links}"]
     assert main(common + ["--generations", "2", "--out", str(tmp_path / "straight")]) == 0
 
     # SIGTERM during the first generation (as a device call's time limit sends it): the sweep
