@@ -72,6 +72,10 @@ class Simulator:
     def init(self, mx: mjx.Model, qpos: Optional[jax.Array] = None) -> SimState:
         """The straight robot at rest on the floor's resting surface (or at `qpos`)."""
         d = mjx.make_data(mx)
+        if jax.config.jax_enable_x64:
+            # MJX's make_data gives a few index fields (the tendon wraps') as int32 and its step
+            # returns them as int64 under x64, which a scan's carry refuses
+            d = jax.tree.map(lambda x: x.astype(jnp.int64) if x.dtype == jnp.int32 else x, d)
         if qpos is not None:
             d = d.replace(qpos=qpos)
         pool = None

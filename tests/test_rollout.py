@@ -1,11 +1,11 @@
-"""Issue 3, shows 2-5: the batched rollout and its on-device fitness."""
+"""Issue 3, shows 2-5: the batched rollout and its on-device fitness (show 4 at 2 s in float64)."""
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from snake_mjx.config import CPGConfig, FloorConfig, ModelConfig, ObjectiveConfig
+from snake_mjx.config import CPGConfig, FloorConfig, ModelConfig, ObjectiveConfig, SimConfig
 from snake_mjx.ga import GENE_HIGH, GENE_LOW
 from snake_mjx.reference import Diverged, cpg_rollout_c, servo_step_c
 from snake_mjx.rollout import Rollout
@@ -122,8 +122,9 @@ def test_hard_floor_cpg_rollout_matches_plain_mujoco(hard, hard_rollout):
     """1 s of the CPG-driven rollout (Table 1 hard parameters) in MJX and in plain MuJoCo (C),
     the CPG open loop (see the test above for why feedback is cut on the hard floor).
 
-    Known gap (issue 3 stays open): at 2 s the two separate, 0.17 m apart on a 0.57 m path; the
-    torque-saturated gait on a rigid plane amplifies float32-vs-float64 differences.
+    The package's float32 program, 4 Newton iterations: at 2 s it is 0.21 m from C on a 0.57 m
+    path, the gait's chaos growing float32's rounding and the two solvers' unconverged iterates
+    (the test below runs the full 2 s in float64 to convergence, and says how it grows).
     """
     ro = hard_rollout
     assert ro.objective.duration == 1.0
@@ -136,6 +137,40 @@ def test_hard_floor_cpg_rollout_matches_plain_mujoco(hard, hard_rollout):
     assert path > 0.05
     assert np.linalg.norm(com[:, :2] - com_c[:, :2], axis=1).max() < 0.10 * path
     np.testing.assert_allclose(np.asarray(score.com_start), com0_c, atol=1e-4)
+
+
+def test_hard_floor_cpg_rollout_matches_plain_mujoco_for_2_s_in_float64():
+    """Issue 3's show 4 at its full 2 s: MJX and plain MuJoCo (C) on the same model, both in
+    float64 with Newton run to convergence (50 iterations, tolerance 1e-14; C's Newton converges
+    within 7), the Table 1 hard parameters open loop. Measured: 1.8e-7 m apart after 2 s on a
+    0.43 m path, so this asks for 1e-3 of the path (the issue: 10%).
+
+    What the float32 test above cannot reach, and why: the gait is chaotic. In C alone (float64,
+    0.41 m path), params scaled by 1 + 2^-23 (one float32 ulp) move the COM 2.2e-6 m by 1 s and
+    1.4e-2 m by 2 s, a perturbation growing e-fold every ~0.14 s. Float32 rounds every state each
+    step; with converged solves MJX stays within 8e-6 m of C for 0.5 s and is 0.13 m off by 2 s
+    (0.69 m path). At the package's 4 Newton iterations 21% of C's steps stop at the cap, and
+    MJX's and C's unconverged iterates differ (1.2e-4 m after 0.1 s even in float64).
+    experiments/hard_floor_chaos.py measures all of these."""
+    with jax.enable_x64(True):
+        cfg = ModelConfig(floor=FloorConfig(kind="hard"),
+                          sim=SimConfig(iterations=50, ls_iterations=30, tolerance=1e-14))
+        sim = Simulator(cfg)
+        ro = Rollout(sim, objective=ObjectiveConfig(duration=2.0))
+        params, key = jnp.asarray(load_params("hard"), jnp.float64), jax.random.PRNGKey(0)
+        score, tr = jax.jit(lambda p, k: ro.single(p, k, feedback=False, trace=True))(params, key)
+        assert tr.com.dtype == jnp.float64
+        com_c, tau_c, com0_c = cpg_rollout_c(cfg, sim.mj_model, sim.layout, params, key, CPGConfig(),
+                                             ro.n_settle, ro.n_steps, feedback=False)
+    np.testing.assert_allclose(np.asarray(score.com_start), com0_c, atol=1e-9)  # measured 1.9e-16
+    path = np.linalg.norm(np.diff(com_c[:, :2], axis=0), axis=1).sum()
+    assert path > 0.2
+    assert np.linalg.norm(np.asarray(tr.com)[:, :2] - com_c[:, :2], axis=1).max() < 1e-3 * path
+    # measured 1.0e-3 N m at most (of 8.4), W to 1e-7
+    np.testing.assert_allclose(np.asarray(tr.torque), tau_c, atol=1e-3 * np.abs(tau_c).max())
+    obj = ro.objective
+    W_c = np.sum(np.abs(obj.supply_voltage * obj.current_per_torque * tau_c)) * ro.dt  # Eqs. 7-8
+    assert float(score.W) == pytest.approx(W_c, rel=1e-5)
 
 
 def test_plain_mujoco_reset_is_an_error_not_a_restart(hard):
