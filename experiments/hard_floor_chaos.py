@@ -28,7 +28,7 @@ import numpy as np
 
 from snake_mjx.config import CPGConfig, FloorConfig, ModelConfig, ObjectiveConfig, SimConfig
 from snake_mjx.params import load_params
-from snake_mjx.reference import cpg_rollout_c
+from snake_mjx.reference import cpg_rollout_c, planar_path_length, planar_separation
 from snake_mjx.rollout import Rollout
 from snake_mjx.sim import Simulator
 
@@ -39,28 +39,20 @@ TIMES = (0.1, 0.25, 0.5, 1.0, 1.5, 2.0)  # s after the settling
 EPS = (1e-12, 1e-9, 2.0 ** -23, 1e-5)
 
 
-def setup(solver: str, duration: float):
-    cfg = ModelConfig(floor=FloorConfig(kind="hard"), sim=SimConfig(**SOLVERS[solver]))
-    sim = Simulator(cfg)
-    return cfg, sim, Rollout(sim, objective=ObjectiveConfig(duration=duration))
+def setup(solver: str, duration: float) -> Rollout:
+    sim = Simulator(ModelConfig(floor=FloorConfig(kind="hard"), sim=SimConfig(**SOLVERS[solver])))
+    return Rollout(sim, objective=ObjectiveConfig(duration=duration))
 
 
-def c_run(cfg, sim, ro, params, key, on_step=None):
-    com, tau, _ = cpg_rollout_c(cfg, sim.mj_model, sim.layout, params, key, CPGConfig(),
-                                ro.n_settle, ro.n_steps, feedback=False, on_step=on_step)
-    return com, tau
+def c_run(ro: Rollout, params, key, on_step=None) -> np.ndarray:
+    """The COM per step of `ro`'s open-loop rollout in plain MuJoCo."""
+    sim = ro.sim
+    return cpg_rollout_c(sim.cfg, sim.mj_model, sim.layout, params, key, CPGConfig(),
+                         ro.n_settle, ro.n_steps, feedback=False, on_step=on_step)[0]
 
 
 def at_times(sep: np.ndarray, dt: float) -> dict:
     return {f"{t:g}": float(sep[int(round(t / dt)) - 1]) for t in TIMES if int(round(t / dt)) <= sep.size}
-
-
-def separation(a, b):
-    return np.linalg.norm(np.asarray(a)[:, :2] - np.asarray(b)[:, :2], axis=1)
-
-
-def path_length(com):
-    return float(np.linalg.norm(np.diff(com[:, :2], axis=0), axis=1).sum())
 
 
 def main(argv=None) -> None:
@@ -73,17 +65,17 @@ def main(argv=None) -> None:
     with jax.enable_x64(True):  # the C runs' CPG state and parameters in float64
         key = jax.random.PRNGKey(0)
         params = np.asarray(load_params(PARAMS), np.float64)
-        cfg, sim, ro = setup("package", a.duration)
-        base, _ = c_run(cfg, sim, ro, params, key)
+        ro = setup("package", a.duration)
+        base = c_run(ro, params, key)
         for eps in EPS:
-            sep = separation(c_run(cfg, sim, ro, params * (1 + eps), key)[0], base)
+            sep = planar_separation(c_run(ro, params * (1 + eps), key), base)
             out["c_sensitivity"][f"{eps:.3g}"] = at_times(sep, ro.dt)
             print(f"C, params x (1 + {eps:.2g}): " + ", ".join(f"{t} s {s:.2e} m" for t, s in
                                                               out["c_sensitivity"][f"{eps:.3g}"].items()))
         for solver, kw in SOLVERS.items():
-            cfg, sim, ro = setup(solver, a.duration)
+            ro = setup(solver, a.duration)
             niter = []
-            c_run(cfg, sim, ro, params, key, on_step=lambda d: niter.append(int(d.solver_niter[0])))
+            c_run(ro, params, key, on_step=lambda d: niter.append(int(d.solver_niter[0])))
             niter = np.array(niter)
             out["c_convergence"][solver] = {"mean_iterations": float(niter.mean()), "max": int(niter.max()),
                                             "share_at_cap": float(np.mean(niter >= kw["iterations"]))}
@@ -92,16 +84,16 @@ def main(argv=None) -> None:
     for x64 in (False, True):
         for solver in SOLVERS:
             with jax.enable_x64(x64):
-                cfg, sim, ro = setup(solver, a.duration)
+                ro = setup(solver, a.duration)
                 params = jnp.asarray(load_params(PARAMS))
                 key = jax.random.PRNGKey(0)
                 t0 = time.time()
                 _, tr = jax.jit(lambda pr, k: ro.single(pr, k, feedback=False, trace=True))(params, key)
                 com = np.asarray(tr.com)
-                com_c, _ = c_run(cfg, sim, ro, params, key)
-            sep = separation(com, com_c)
+                com_c = c_run(ro, params, key)
+            sep, path = planar_separation(com, com_c), planar_path_length(com_c)
             name = f"{'float64' if x64 else 'float32'}_{solver}"
-            out["mjx_vs_c"][name] = {"c_path_m": path_length(com_c), "max_over_path": float(sep.max() / path_length(com_c)),
+            out["mjx_vs_c"][name] = {"c_path_m": path, "max_over_path": float(sep.max() / path),
                                      "separation_m": at_times(sep, ro.dt), "wall_s": time.time() - t0}
             r = out["mjx_vs_c"][name]
             print(f"MJX {name} vs C: path {r['c_path_m']:.3f} m, max/path {r['max_over_path']:.2e}; "

@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from snake_mjx.config import FloorConfig, ModelConfig, SimConfig
-from snake_mjx.reference import run_targets_c
+from snake_mjx.reference import planar_path_length, planar_separation, run_targets_c
 from snake_mjx.scripted import sidewinding_targets
 from snake_mjx.sim import ChunkRunner, Simulator
 
@@ -89,8 +89,8 @@ def compare(cfg: ModelConfig, targets, com_ref, tac_ref, base_dt: float) -> dict
     t0 = time.perf_counter()
     state, tr = runner.run(mx, runner.init(mx), targets)
     seconds = time.perf_counter() - t0
-    path = np.linalg.norm(np.diff(com_ref[:, :2], axis=0), axis=1).sum()
-    deviation = np.linalg.norm(tr.com[:, :2] - com_ref[:, :2], axis=1).max()
+    path = planar_path_length(com_ref)
+    deviation = planar_separation(tr.com, com_ref).max()
     window = np.ones(20 // k) / (20 // k)  # 40 ms
     smooth = lambda x: np.convolve(x, window, mode="valid")  # noqa: E731
     corr = [np.corrcoef(smooth(tr.tactile[:, i]), smooth(tac_ref[:, i]))[0, 1] for i in range(15)]

@@ -114,6 +114,17 @@ def servo_step_c(cfg: ModelConfig, layout: Layout, m: mujoco.MjModel, d: mujoco.
             raise Diverged(time_s, what, int(d.warning[w].lastinfo))
 
 
+def planar_path_length(com) -> float:
+    """The length in the ground plane of a COM trace (T, 3): what every comparison with plain
+    MuJoCo measures the separation against (issue 2's and 3's "within 10% of its length")."""
+    return float(np.linalg.norm(np.diff(np.asarray(com)[:, :2], axis=0), axis=1).sum())
+
+
+def planar_separation(com, com_ref) -> np.ndarray:
+    """The distance in the ground plane between two COM traces (T, 3), at every step."""
+    return np.linalg.norm(np.asarray(com)[:, :2] - np.asarray(com_ref)[:, :2], axis=1)
+
+
 def run_targets_c(cfg: ModelConfig, targets, **extent):
     """Joint targets (T, n_joints) stepped in plain MuJoCo on the full static field; returns
     (com (T, 3), tactile (T, n_links), model, data, layout) after every step."""

@@ -14,7 +14,7 @@ import pytest
 from conftest import SETTLE_STEPS
 from snake_mjx.config import GRAVITY, ModelConfig
 from snake_mjx.sim import trace_of
-from snake_mjx.reference import block_qpos, servo_step_c
+from snake_mjx.reference import block_qpos, planar_path_length, planar_separation, servo_step_c
 from snake_mjx.scripted import sidewinding_targets
 
 CFG = ModelConfig()
@@ -69,9 +69,9 @@ def test_scripted_motion_matches_full_field(soft, motion_targets, reference_moti
     """
     state, tr = soft.run(motion_targets)
     com_ref, tac_ref, *_ = reference_motion
-    path = np.linalg.norm(np.diff(com_ref[:, :2], axis=0), axis=1).sum()
+    path = planar_path_length(com_ref)
     assert path > 0.2  # the pattern really propels the robot
-    deviation = np.linalg.norm(tr.com[:, :2] - com_ref[:, :2], axis=1).max()
+    deviation = planar_separation(tr.com, com_ref).max()
     assert deviation < 0.10 * path
     window = np.ones(20) / 20  # 40 ms at dt = 2 ms
     smooth = lambda x: np.convolve(x, window, mode="valid")  # noqa: E731

@@ -7,7 +7,7 @@ import pytest
 
 from snake_mjx.config import CPGConfig, FloorConfig, ModelConfig, ObjectiveConfig, SimConfig
 from snake_mjx.ga import GENE_HIGH, GENE_LOW
-from snake_mjx.reference import Diverged, cpg_rollout_c, servo_step_c
+from snake_mjx.reference import Diverged, cpg_rollout_c, planar_path_length, planar_separation, servo_step_c
 from snake_mjx.rollout import Rollout
 from snake_mjx.sim import Simulator
 from conftest import SHORT_ROBOT
@@ -40,6 +40,11 @@ def short_rollout():
     ro.population_jit = jax.jit(lambda p, k: ro.population(p, k, feedback=True))
     ro.population_nofb_jit = jax.jit(lambda p, k: ro.population(p, k, feedback=False))
     return ro
+
+
+def numpy_work(obj: ObjectiveConfig, torque, dt: float) -> float:
+    """W of Eqs. 7-8 in float64 numpy from a torque trace (T, n_joints): the on-device W's check."""
+    return float(np.sum(np.abs(obj.supply_voltage * obj.current_per_torque * np.asarray(torque, np.float64))) * dt)
 
 
 def random_params(key, n):
@@ -105,7 +110,7 @@ def test_work_and_speed_match_numpy_recomputation_from_traces(hard_rollout):
     score, tr = hard_rollout.trace_nofb_jit(jnp.asarray(load_params("hard")), jax.random.PRNGKey(0))
     obj, dt = hard_rollout.objective, hard_rollout.dt
     tau = np.asarray(tr.torque, np.float64)
-    W = np.sum(np.abs(obj.supply_voltage * obj.current_per_torque * tau)) * dt  # Eqs. 7-8
+    W = numpy_work(obj, tau, dt)
     assert W > 1.0
     assert float(score.W) == pytest.approx(W, rel=0.005)
     assert float(score.P) == pytest.approx(W / DURATION, rel=0.005)
@@ -132,10 +137,9 @@ def test_hard_floor_cpg_rollout_matches_plain_mujoco(hard, hard_rollout):
     score, tr = ro.trace_nofb_jit(params, key)
     com_c, tau_c, com0_c = cpg_rollout_c(hard.cfg, hard.sim.mj_model, hard.sim.layout, params, key,
                                          CPGConfig(), ro.n_settle, ro.n_steps, feedback=False)
-    com = np.asarray(tr.com)
-    path = np.linalg.norm(np.diff(com_c[:, :2], axis=0), axis=1).sum()
+    path = planar_path_length(com_c)
     assert path > 0.05
-    assert np.linalg.norm(com[:, :2] - com_c[:, :2], axis=1).max() < 0.10 * path
+    assert planar_separation(tr.com, com_c).max() < 0.10 * path
     np.testing.assert_allclose(np.asarray(score.com_start), com0_c, atol=1e-4)
 
 
@@ -163,14 +167,12 @@ def test_hard_floor_cpg_rollout_matches_plain_mujoco_for_2_s_in_float64():
         com_c, tau_c, com0_c = cpg_rollout_c(cfg, sim.mj_model, sim.layout, params, key, CPGConfig(),
                                              ro.n_settle, ro.n_steps, feedback=False)
     np.testing.assert_allclose(np.asarray(score.com_start), com0_c, atol=1e-9)  # measured 1.9e-16
-    path = np.linalg.norm(np.diff(com_c[:, :2], axis=0), axis=1).sum()
+    path = planar_path_length(com_c)
     assert path > 0.2
-    assert np.linalg.norm(np.asarray(tr.com)[:, :2] - com_c[:, :2], axis=1).max() < 1e-3 * path
+    assert planar_separation(tr.com, com_c).max() < 1e-3 * path
     # measured 1.0e-3 N m at most (of 8.4), W to 1e-7
     np.testing.assert_allclose(np.asarray(tr.torque), tau_c, atol=1e-3 * np.abs(tau_c).max())
-    obj = ro.objective
-    W_c = np.sum(np.abs(obj.supply_voltage * obj.current_per_torque * tau_c)) * ro.dt  # Eqs. 7-8
-    assert float(score.W) == pytest.approx(W_c, rel=1e-5)
+    assert float(score.W) == pytest.approx(numpy_work(ro.objective, tau_c, ro.dt), rel=1e-5)
 
 
 def test_plain_mujoco_reset_is_an_error_not_a_restart(hard):
