@@ -78,6 +78,8 @@ class Simulator:
             d = jax.tree.map(lambda x: x.astype(jnp.int64) if x.dtype == jnp.int32 else x, d)
         if qpos is not None:
             d = d.replace(qpos=qpos)
+        if self.arrow is not None:
+            d = without_dense_jacobian(d)
         pool = None
         if self.pool is not None:
             d = mjx.kinematics(mx, d)
@@ -87,10 +89,11 @@ class Simulator:
 
     def forward(self, mx: mjx.Model, d: mjx.Data) -> mjx.Data:
         """`mjx.forward` as `step` computes it: with the arrow step, its own forward dynamics
-        (`newton.forward`), which leaves make_data's zero efc_J and qLD as they are. Not MJX's
-        dense forward beside the arrow step: that put a second copy of MJX's heavy passes in
-        every soft program (on a 2-core CPU jit(init) compiled in 144 s with it, 108 s without,
-        a soft population in 244 s and 204 s, with the same scores to the bit)."""
+        (`newton.forward`), which leaves efc_J (empty: `without_dense_jacobian`) and make_data's
+        zero qLD as they are. Not MJX's dense forward beside the arrow step: that put a second
+        copy of MJX's heavy passes in every soft program (on a 2-core CPU jit(init) compiled in
+        144 s with it, 108 s without, a soft population in 244 s and 204 s, with the same scores
+        to the bit)."""
         if self.arrow is None:
             return mjx.forward(mx, d)
         sc = self.cfg.sim
@@ -118,6 +121,20 @@ class Simulator:
             sc = self.cfg.sim
             d = newton.step(mx, d, self.arrow, sc.solver_loop, sc.line_search, sc.schur_solve)
         return SimState(d, pool)
+
+
+def without_dense_jacobian(d: mjx.Data) -> mjx.Data:
+    """`d` with its dense constraint Jacobian efc_J (nefc x nv) as an empty (nefc x 0) array.
+
+    The arrow step never reads or writes efc_J (its rows live in the arrow split, `arrow.py`),
+    but make_data's zeros were 5.3 MB of the uncapped soft floor's 5.8 MB of state per
+    individual (0.49 MB without), which every batch of states held outside a program (bench's
+    rest states at batch 8192: 47 GB, 4 GB without) and every soft program carried. On a 2-core
+    CPU (session 31) a soft population scores the same to the bit without them; its compile and
+    run times moved by less than that host's noise (one program compiled in 51 s and in 85 s).
+    MJX's dense step forms efc_J afresh from such a Data."""
+    nefc = d._impl.efc_J.shape[0]
+    return d.replace(_impl=d._impl.replace(efc_J=jnp.zeros((nefc, 0), d._impl.efc_J.dtype)))
 
 
 def applied_joint_torque(layout: Layout, d: mjx.Data) -> jax.Array:

@@ -173,7 +173,7 @@ def test_arrow_step_equals_mjx_step(pressed):
         scale = np.linalg.norm(np.asarray(reference.qacc))
         assert np.linalg.norm(np.asarray(ours.qacc - reference.qacc)) <= 1e-4 * scale, start
         np.testing.assert_allclose(ours.qpos, reference.qpos, atol=1e-6)
-        assert not np.any(np.asarray(ours._impl.efc_J))  # never formed: Simulator.init's zeros, not stale
+        assert ours._impl.efc_J.shape == (reference._impl.efc_J.shape[0], 0)  # never formed (Simulator.init)
         np.testing.assert_allclose(ours.qfrc_constraint, reference.qfrc_constraint,
                                    atol=1e-4 * float(jnp.abs(reference.qfrc_constraint).max()))
         d = d.replace(qacc_warmstart=reference.qacc)
