@@ -128,8 +128,9 @@ def without_dense_jacobian(d: mjx.Data) -> mjx.Data:
 
     The arrow step never reads or writes efc_J (its rows live in the arrow split, `arrow.py`),
     but make_data's zeros were 5.3 MB of the uncapped soft floor's 5.8 MB of state per
-    individual (0.49 MB without), which every batch of states held outside a program (bench's
-    rest states at batch 8192: 47 GB, 4 GB without) and every soft program carried. On a 2-core
+    individual (0.49 MB without), held by every batch of states outside a program (bench's rest
+    states at batch 8192: 47 GB, 4 GB without); inside a program XLA did not materialise them
+    (the same CPU buffer assignment with and without, docs/benchmarks.md). On a 2-core
     CPU (session 31) a soft population scores the same to the bit without them; its compile and
     run times moved by less than that host's noise (one program compiled in 51 s and in 85 s).
     MJX's dense step forms efc_J afresh from such a Data."""
