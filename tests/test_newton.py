@@ -89,8 +89,8 @@ def test_arrow_smooth_acceleration_as_accurate_as_mjx_solve_m(pressed):
     dofs and at the blocks' (M's robot part is ill-conditioned,
     test_arrow_euler_as_accurate_as_mjx_euler). Which of the two float32 solves is closer depends
     on the host's summation order: on session 33's AVX2-only AMD EPYC host the arrow's error at
-    the robot's dofs was 1.18x MJX's (1.8e-3 and 1.5e-3 against a largest |qacc| of 9.8), equal at
-    the blocks', where the factor 1 this test asked before failed; earlier hosts passed it."""
+    the robot's dofs was 1.18x MJX's (1.8e-3 and 1.5e-3 against a largest |qacc| of 9.8; equal at
+    the blocks'), so the factor 1 this test asked before failed there; earlier hosts passed it."""
     sim, m, d = pressed
     blocks = sim.arrow.block_dof  # their springs and dampers at rest cancel gravity: push them
     block_qpos = np.asarray(m.jnt_qposadr)[np.asarray(m.dof_jntid)[blocks]]
