@@ -21,6 +21,15 @@ from snake_mjx.sim import Simulator, SimState
 N_LINKS = 8  # the pressed state's robot (_pressed)
 
 
+def assert_no_less_exact(error, reference_error, scale):
+    """A float32 result's error from the float64 solve, `error`, against the reference
+    implementation's on the same state: at most twice it, or float32 round-off (1e-6) of the
+    solution's `scale`. The factor 2, since which of two float32 solves lands closer depends on the
+    host's summation order (test_arrow_smooth_acceleration_as_accurate_as_mjx_solve_m); one policy
+    for every such comparison here."""
+    assert error <= max(2 * reference_error, 1e-6 * scale), (error, reference_error)
+
+
 def _pressed(condim: int = 3, slots_per_link: int = 12):
     """The straight robot at rest on the soft floor, with a random velocity on its dofs so that
     contacts slide and friction rows are active both ways. An 8-link robot (N_LINKS; the same
@@ -107,7 +116,7 @@ def test_arrow_smooth_acceleration_as_accurate_as_mjx_solve_m(pressed):
         assert np.abs(exact[dofs]).max() > 1e-2  # both parts accelerate
         error_mjx, error_arrow = (np.abs(np.asarray(x.qacc_smooth, np.float64)[dofs] - exact[dofs]).max()
                                   for x in (reference, ours))
-        assert error_arrow <= max(2 * error_mjx, 1e-6 * np.abs(exact[dofs]).max()), (error_arrow, error_mjx)
+        assert_no_less_exact(error_arrow, error_mjx, np.abs(exact[dofs]).max())
 
 
 def test_arrow_direction_equals_dense_cholesky(pressed):
@@ -124,7 +133,7 @@ def test_arrow_direction_equals_dense_cholesky(pressed):
     # against the float64 solve of the same (float32) system, the arrow solve is no less exact
     exact = np.linalg.solve(np.asarray(hessian, np.float64), np.asarray(grad, np.float64))
     err_arrow, err_dense = (np.linalg.norm(x - exact) for x in (ours, dense))
-    assert err_arrow <= max(2 * err_dense, 1e-6 * np.linalg.norm(exact)), (err_arrow, err_dense)
+    assert_no_less_exact(err_arrow, err_dense, np.linalg.norm(exact))
     blocks = sim.arrow.block_dof
     assert np.linalg.norm(dense[blocks]) > 0.1 * np.linalg.norm(dense)  # blocks take part
 
@@ -200,7 +209,7 @@ def test_arrow_euler_as_accurate_as_mjx_euler(pressed):
     qfrc = np.asarray(d.qfrc_smooth, np.float64) + np.asarray(d.qfrc_constraint, np.float64)
     exact = np.asarray(d.qvel, np.float64) + dt * np.linalg.solve(damped, qfrc)
     error_mjx, error_arrow = (np.abs(np.asarray(x.qvel, np.float64) - exact).max() for x in (reference, ours))
-    assert error_arrow <= max(2 * error_mjx, 1e-6 * np.abs(exact).max()), (error_arrow, error_mjx)
+    assert_no_less_exact(error_arrow, error_mjx, np.abs(exact).max())
     np.testing.assert_allclose(ours.qpos, reference.qpos, atol=1e-6)
 
 
