@@ -1,9 +1,10 @@
 """The soft floor's dofs split along the arrow (robot dofs dense, block dofs diagonal), and the
 constraint Jacobian in that split, built without ever forming the dense efc_J.
 
-Why: every block slot's slide dof hangs from the world and every constraint row (a link-block or
-link-ground contact, a servo or joint-limit row) touches at most one block dof, so efc_J (nefc x
-nv: 1052 x 574 per member at cap 256) is in fact its robot columns (34) plus one entry per row.
+Why: every block slot's slide dof hangs from the world, and so does every servo reference's
+hinge; every constraint row (a link-block or link-ground contact, a servo's row, a joint limit)
+touches at most one of these "block" dofs (`Simulator.arrow` passes both), so efc_J (nefc x nv:
+1052 x 574 per member at cap 256) is in fact its robot columns (20) plus one entry per row.
 MJX's `make_constraint` builds the dense matrix from an (nv, 3) Jacobian pair per contact body
 (4.6 ms of a CPU step at batch 4, cap 256), and the Newton solve then reads it twice per
 iteration. `constraint_rows` builds the same rows in the compact form (`RowBlocks`: the contact
@@ -57,7 +58,7 @@ def arrow_layout(mj_model: mujoco.MjModel, block_dof: np.ndarray) -> ArrowLayout
     Raises ValueError where the structure does not hold: a block dof that couples to another dof
     through M (its body is not a world child with this one dof), or a constraint row that could
     touch two block dofs (a contact pair of two block geoms, a block geom in automatic collision,
-    a tendon through a block joint, any equality constraint), or elliptic cones (MJX's elliptic
+    a tendon through two block joints, any equality constraint), or elliptic cones (MJX's elliptic
     Hessian adds per-contact cone blocks that this solve does not form).
     """
     block_dof = np.unique(np.asarray(block_dof, np.int64).ravel())
@@ -87,11 +88,19 @@ def arrow_layout(mj_model: mujoco.MjModel, block_dof: np.ndarray) -> ArrowLayout
     if np.any(on_block & ((mj_model.geom_contype | mj_model.geom_conaffinity) != 0)):
         raise ValueError("block geoms must collide through explicit <pair>s only (contype = "
                          "conaffinity = 0), so that no automatic contact joins two blocks")
+    # A tendon row (servo frictionloss, tendon limit) may touch one block dof, as a contact row
+    # does (the servo references are block dofs: each servo's tendon joins its robot joint and its
+    # reference), but not two, and no tendon armature may couple a block dof through M.
     block_joint = np.zeros(mj_model.njnt, bool)
     block_joint[mj_model.dof_jntid[block_dof]] = True
-    joint_wraps = mj_model.wrap_type == mujoco.mjtWrap.mjWRAP_JOINT
-    if np.any(block_joint[mj_model.wrap_objid[joint_wraps]]):
-        raise ValueError("a tendon runs through a block joint")
+    joint_wraps = np.flatnonzero(mj_model.wrap_type == mujoco.mjtWrap.mjWRAP_JOINT)
+    on_block_joint = joint_wraps[block_joint[mj_model.wrap_objid[joint_wraps]]]
+    tendon_of_wrap = np.searchsorted(mj_model.tendon_adr, on_block_joint, side="right") - 1
+    if np.any(np.bincount(tendon_of_wrap, minlength=mj_model.ntendon) > 1):
+        raise ValueError("a tendon runs through two block joints: its rows touch two block dofs")
+    if np.any(mj_model.tendon_armature[tendon_of_wrap] != 0):
+        raise ValueError("a tendon with armature runs through a block joint: it couples the block "
+                         "dof through the mass matrix")
     # Lower-triangle (i, j) entries of M in MuJoCo's sparse pattern, row by row (as MJX's
     # support.full_m reads them), addressed as MJX stores M: in that order when it is sparse
     # (nv >= 60), row-major otherwise.

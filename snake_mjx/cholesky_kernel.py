@@ -1,5 +1,5 @@
 """A small SPD solve, x = S^-1 y, as one fused kernel (Pallas): the Cholesky factorisation and
-both triangular solves of the arrow Newton direction's Schur complement (34 x 34) in a single
+both triangular solves of the arrow Newton direction's Schur complement (20 x 20) in a single
 program per batch member.
 
 Why: `jax.scipy.linalg.cho_factor` / `cho_solve` run as separate library calls on the GPU (a

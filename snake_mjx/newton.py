@@ -1,12 +1,16 @@
 """MJX's Newton constraint solver with the soft floor's arrow-shaped Hessian solved by its Schur
 complement instead of a dense Cholesky factorisation of all nv dofs.
 
-Why: on the soft floor nv = 574 (the robot's 34 dofs, servo references included, plus one slide
-dof per block slot), and MJX's Newton step forms H = M + J^T D J (nv x nv) and factorises it every
+Why: on the soft floor nv = 574 (the robot's 20 dofs, its 14 servo references, and one slide dof
+per block slot), and MJX's Newton step forms H = M + J^T D J (nv x nv) and factorises it every
 iteration; that is 93% of a CPU step (docs/benchmarks.md, the profile). But H has a fixed sparsity
-that MJX cannot see: a block's slide dof hangs from the world, so M has no block-robot and no
-block-block entries, and every constraint row (a link-block contact, a ground contact, a servo or
-joint row) touches at most one block dof, so J^T D J has no block-block entries either. H is then
+that MJX cannot see: a block's slide dof hangs from the world, and so does each servo reference's
+hinge, so M has no entries between them and the robot or each other; and every constraint row (a
+link-block contact, a ground contact, a servo's row, a joint limit) touches at most one of them
+(a contact its block, a servo's row its reference), so J^T D J has none either. With the blocks
+and the references as the "block" dofs (`Simulator.arrow`; the references joined them in session
+42, taking the dense part from 34 to 20 dofs and the 256-individual dt 8 ms generation on an H100
+from 14.0 to 10.2 s, docs/benchmarks.md) H is then
 
     H = [[A, B], [B^T, diag(c)]]   (robot dofs first, A: nr x nr, c: nb block diagonal)
 

@@ -14,7 +14,7 @@ float round-off (tests/test_newton.py, tests/test_treepass.py).
 - qacc_smooth = M^-1 qfrc_smooth: MJX factorises M through the tree (`factor_m`, in
   `fwd_position`) and back-substitutes (`solve_m`), each a sequence of passes over the robot's
   20 dof levels (on the CPU 167 and 189 thunks alone, batch 4); M is block diagonal in the arrow
-  split, so `arrow.solve_mass` does it with one dense 34 x 34 Cholesky, as the arrow Euler update
+  split, so `arrow.solve_mass` does it with one dense 20 x 20 Cholesky, as the arrow Euler update
   does. MJX's qLD is never formed.
 
 Why: a GPU step is bound by its count of small kernels (docs/benchmarks.md, session 15: ~1,100

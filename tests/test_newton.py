@@ -30,6 +30,12 @@ def assert_no_less_exact(error, reference_error, scale):
     assert error <= max(2 * reference_error, 1e-6 * scale), (error, reference_error)
 
 
+def _robot_dofs(sim):
+    """Every dof but the floor's blocks: the robot's and its servo references' (the arrow split
+    puts the references with the blocks, on the diagonal)."""
+    return np.setdiff1d(np.arange(sim.mj_model.nv), sim.layout.block_dof.ravel())
+
+
 def _pressed(condim: int = 3, slots_per_link: int = 12):
     """The straight robot at rest on the soft floor, with a random velocity on its dofs so that
     contacts slide and friction rows are active both ways. An 8-link robot (N_LINKS; the same
@@ -47,7 +53,7 @@ def _pressed(condim: int = 3, slots_per_link: int = 12):
     mx = sim.model_for(sim.default_params)
     state = jax.jit(sim.init)(mx)
     d = state.data
-    robot = sim.arrow.robot_dof
+    robot = _robot_dofs(sim)
     kick = np.random.default_rng(0).normal(0.0, 0.3, robot.size).astype(np.float32)
     d = d.replace(qvel=d.qvel.at[robot].add(kick))
     d, pool = jax.jit(sim.pool.update)(d, state.pool)
@@ -101,7 +107,7 @@ def test_arrow_smooth_acceleration_as_accurate_as_mjx_solve_m(pressed):
     the robot's dofs was 1.18x MJX's (1.8e-3 and 1.5e-3 against a largest |qacc| of 9.8; equal at
     the blocks'), so the factor 1 this test asked before failed there; earlier hosts passed it."""
     sim, m, d = pressed
-    blocks = sim.arrow.block_dof  # their springs and dampers at rest cancel gravity: push them
+    blocks = sim.layout.block_dof.ravel()  # their springs and dampers at rest cancel gravity: push them
     block_qpos = np.asarray(m.jnt_qposadr)[np.asarray(m.dof_jntid)[blocks]]
     push = jax.random.normal(jax.random.PRNGKey(3), (2, blocks.size)) * jnp.array([[1e-3], [1e-2]])
     d = d.replace(qpos=d.qpos.at[sim.layout.joint_qpos].add(0.2).at[block_qpos].add(push[0]),
@@ -112,7 +118,7 @@ def test_arrow_smooth_acceleration_as_accurate_as_mjx_solve_m(pressed):
     np.testing.assert_allclose(ours.qfrc_smooth, reference.qfrc_smooth, rtol=1e-6,
                                atol=1e-6 * float(jnp.abs(reference.qfrc_smooth).max()))
     exact = np.linalg.solve(np.asarray(support.full_m(m, d), np.float64), np.asarray(reference.qfrc_smooth, np.float64))
-    for dofs in (sim.arrow.robot_dof, blocks):
+    for dofs in (_robot_dofs(sim), blocks):
         assert np.abs(exact[dofs]).max() > 1e-2  # both parts accelerate
         error_mjx, error_arrow = (np.abs(np.asarray(x.qacc_smooth, np.float64)[dofs] - exact[dofs]).max()
                                   for x in (reference, ours))
@@ -232,6 +238,23 @@ def test_arrow_layout_rejects_coupled_dofs(pressed):
     with pytest.raises(ValueError, match="two block geoms"):
         arrow.arrow_layout(paired, blocks)
     arrow.arrow_layout(sim.mj_model, blocks)  # the model itself passes
+    # the Simulator's split: the servo references are block dofs too (each servo's tendon touches
+    # its reference alone among them), leaving the robot's own dofs dense (free joint and hinges)
+    assert sim.arrow.robot_dof.size == 6 + (N_LINKS - 1)
+    assert set(sim.layout.servo_ref_dof) <= set(sim.arrow.block_dof)
+    with_refs = np.append(blocks, sim.layout.servo_ref_dof)
+    ref_joint = np.asarray(sim.mj_model.dof_jntid)[sim.layout.servo_ref_dof]
+    first_servo = sim.mj_model.tendon_adr[sim.layout.servo_tendon[0]]  # its wraps: joint, reference
+    two_refs = copy.deepcopy(sim.mj_model)  # a servo tendon through two references
+    assert two_refs.wrap_objid[first_servo + 1] == ref_joint[0]
+    two_refs.wrap_objid[first_servo] = ref_joint[1]
+    with pytest.raises(ValueError, match="two block joints"):
+        arrow.arrow_layout(two_refs, with_refs)
+    arrow.arrow_layout(two_refs, blocks)  # with the references dense, nothing is wrong
+    heavy = copy.deepcopy(sim.mj_model)  # tendon armature couples a reference through M
+    heavy.tendon_armature[sim.layout.servo_tendon[0]] = 0.1
+    with pytest.raises(ValueError, match="armature"):
+        arrow.arrow_layout(heavy, with_refs)
 
 
 def test_arrow_runs_only_where_it_applies():
