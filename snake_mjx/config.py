@@ -167,8 +167,8 @@ SCHUR_SOLVES = ("cholesky", "fused")  # SimConfig.schur_solve: cho_factor/cho_so
 # step at batch 256 took 4.23 ms with MJX's loops, 4.05 with the exact line search, 3.56 with it
 # unrolled (session 22, docs/benchmarks.md); on the CPU MJX's own are the faster (sessions 16,
 # 21). A backend not named keeps MJX's own.
-AUTO_SOLVE = {"gpu": {"solver_loop": "unrolled", "line_search": "exact"}}
-MJX_SOLVE = {"solver_loop": "while", "line_search": "zoom"}
+AUTO_SOLVE = {"gpu": {"solver_loop": "unrolled", "line_search": "exact", "schur_solve": "fused"}}
+MJX_SOLVE = {"solver_loop": "while", "line_search": "zoom", "schur_solve": "cholesky"}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -188,8 +188,8 @@ class SimConfig:
     tolerance: float = 1e-10  # never met in float32: every step runs all iterations (no jumps)
     cone: str = "pyramidal"
     # How Newton solves for its search direction: "arrow" runs MJX's Newton iterates with the
-    # soft floor's Hessian solved through the Schur complement of the robot's 34 dofs (block dofs
-    # couple to nothing but the robot; snake_mjx/newton.py): equal to round-off, 5.4-6.5x faster
+    # soft floor's Hessian solved through the Schur complement of the robot's 20 dofs (block dofs
+    # and servo references couple to nothing but the robot; snake_mjx/newton.py): equal to round-off, 5.4-6.5x faster
     # a soft CPU step. "dense" is MJX's Cholesky of all nv x nv. The hard floor has no block dofs,
     # so there both are MJX's own solve; CG and elliptic cones ignore it. Runs saved before
     # session 10 used "dense" and keep it when resumed (configfile.LEGACY_VALUES).
@@ -206,12 +206,16 @@ class SimConfig:
     # minimum in one sort of the rows' breakpoints, loop-free (snake_mjx/linesearch.py). "auto":
     # exact on the GPU, zoom elsewhere (AUTO_SOLVE). Runs saved before session 22 ran "zoom".
     line_search: str = "auto"
-    # How the arrow solve's 34 x 34 Schur complement is solved each Newton iteration
-    # (newton.arrow_hessian_solve): "cholesky" is jax.scipy's cho_factor and cho_solve (on the GPU
-    # a batched library Cholesky and two triangular solves); "fused" is one Pallas kernel doing
-    # all three (snake_mjx/cholesky_kernel.py; off the GPU Pallas's interpreter, slower). The same
-    # factorisation either way, so the same iterates to float round-off.
-    schur_solve: str = "cholesky"
+    # How the arrow solve's 20 x 20 Schur complement (the robot's own dofs) is solved each Newton
+    # iteration (newton.arrow_hessian_solve): "cholesky" is jax.scipy's cho_factor and cho_solve
+    # (on the GPU a batched library Cholesky and two triangular solves); "fused" is one Pallas
+    # kernel doing all three (snake_mjx/cholesky_kernel.py; off the GPU Pallas's interpreter,
+    # slower). The same factorisation either way, so the same iterates to float round-off. "auto":
+    # fused on the GPU (session 42, H100: a dt 8 ms soft generation of 256 in 10.1-10.3 s against
+    # cholesky's 10.2-10.3, and 9.7 s against 10.4 with XLA's while-loop command buffers; it was
+    # slower at 34 x 34, when the servo references were in the dense part), cholesky elsewhere
+    # (AUTO_SOLVE). Runs saved before session 42 ran "cholesky".
+    schur_solve: str = "auto"
     # 0 disables MJX's contact cap (every pair's contact is kept). A cap keeps the deepest contacts
     # of a condim group, the ground plane's included: below the number pressing at once it drops
     # support (160: a straight robot at rest sinks 50% deeper at 8.75e3 Pa and into the ground at
@@ -232,13 +236,13 @@ class SimConfig:
             raise ValueError(f"solver_loop must be auto or one of {SOLVER_LOOPS}, got {self.solver_loop!r}")
         if self.line_search not in ("auto",) + LINE_SEARCHES:
             raise ValueError(f"line_search must be auto or one of {LINE_SEARCHES}, got {self.line_search!r}")
-        if self.schur_solve not in SCHUR_SOLVES:
-            raise ValueError(f"schur_solve must be one of {SCHUR_SOLVES}, got {self.schur_solve!r}")
+        if self.schur_solve not in ("auto",) + SCHUR_SOLVES:
+            raise ValueError(f"schur_solve must be auto or one of {SCHUR_SOLVES}, got {self.schur_solve!r}")
 
     def resolved(self, backend: str) -> "SimConfig":
-        """This config with "auto" solver_loop and line_search replaced by what `backend` (a JAX
-        backend name: "gpu", "cpu", ...) runs fastest (AUTO_SOLVE; MJX's own loops elsewhere);
-        explicit choices are kept."""
+        """This config with "auto" solver_loop, line_search and schur_solve replaced by what
+        `backend` (a JAX backend name: "gpu", "cpu", ...) runs fastest (AUTO_SOLVE; MJX's own
+        loops and jax.scipy's Cholesky elsewhere); explicit choices are kept."""
         choice = AUTO_SOLVE.get(backend, MJX_SOLVE)
         return dataclasses.replace(self, **{k: v for k, v in choice.items() if getattr(self, k) == "auto"})
 

@@ -24,6 +24,7 @@ LEGACY_VALUES = {
     ("sim", "newton_hessian"): "dense",  # session 10: the default became "arrow" (newton.py)
     ("sim", "solver_loop"): "while",  # session 22: the default became "auto" (config.AUTO_SOLVE)
     ("sim", "line_search"): "zoom",  # session 22: likewise
+    ("sim", "schur_solve"): "cholesky",  # session 42: the default became "auto" (fused on the GPU)
 }
 
 

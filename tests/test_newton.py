@@ -272,18 +272,23 @@ def test_arrow_runs_only_where_it_applies():
 
 
 def test_auto_solver_choices_follow_the_backend(pressed):
-    """"auto" (the default) runs the unrolled loop and the exact line search on the GPU, where
-    they were measured fastest, and MJX's own loops elsewhere; explicit choices stay; the
-    Simulator holds the choices that run (the tests' CPU: MJX's)."""
+    """"auto" (the default) runs the unrolled loop, the exact line search and the fused Schur
+    solve on the GPU, where they were measured fastest, and MJX's own loops and jax.scipy's
+    Cholesky elsewhere; explicit choices stay; the Simulator holds the choices that run (the
+    tests' CPU: MJX's)."""
     auto = SimConfig()
-    assert (auto.solver_loop, auto.line_search) == ("auto", "auto")
+    assert (auto.solver_loop, auto.line_search, auto.schur_solve) == ("auto", "auto", "auto")
     gpu, cpu, tpu = (auto.resolved(b) for b in ("gpu", "cpu", "tpu"))
-    assert (gpu.solver_loop, gpu.line_search) == ("unrolled", "exact")
-    assert (cpu.solver_loop, cpu.line_search) == ("while", "zoom") == (tpu.solver_loop, tpu.line_search)
+    assert (gpu.solver_loop, gpu.line_search, gpu.schur_solve) == ("unrolled", "exact", "fused")
+    assert ((cpu.solver_loop, cpu.line_search, cpu.schur_solve) == ("while", "zoom", "cholesky")
+            == (tpu.solver_loop, tpu.line_search, tpu.schur_solve))
     assert SimConfig(line_search="exact").resolved("cpu").line_search == "exact"
     assert SimConfig(solver_loop="while").resolved("gpu").solver_loop == "while"
+    assert SimConfig(schur_solve="cholesky").resolved("gpu").schur_solve == "cholesky"
+    with pytest.raises(ValueError, match="schur_solve"):
+        SimConfig(schur_solve="lu")
     sim = pressed[0]
-    assert (sim.cfg.sim.solver_loop, sim.cfg.sim.line_search) == ("while", "zoom")
+    assert (sim.cfg.sim.solver_loop, sim.cfg.sim.line_search, sim.cfg.sim.schur_solve) == ("while", "zoom", "cholesky")
     with pytest.raises(ValueError, match="loop"):  # the solve itself takes resolved choices only
         newton.solve(None, None, None, None, "auto")
 

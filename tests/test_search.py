@@ -162,7 +162,8 @@ def test_config_file_round_trip_and_errors():
 
 
 @pytest.mark.parametrize("key, old, new", [("newton_hessian", "dense", "arrow"),
-                                           ("solver_loop", "while", "auto"), ("line_search", "zoom", "auto")])
+                                           ("solver_loop", "while", "auto"), ("line_search", "zoom", "auto"),
+                                           ("schur_solve", "cholesky", "auto")])
 def test_saved_config_from_before_a_new_field_keeps_its_old_value(key, old, new):
     """A run saved before `sim.newton_hessian` existed ran MJX's dense solve, and one saved before
     the solver choices became "auto" ran MJX's loops: each must resume with what it ran; a
