@@ -543,7 +543,7 @@ def main(argv=None) -> None:
     gate = TimingGate(a.gate)
     floors = a.floors.split(",")
     info = {"date": datetime.date.today().isoformat(), "host": platform.node(),
-            "cpus": os.cpu_count(), **_device_info()}
+            "cpus": os.cpu_count(), **_device_info(), "xla_flags": os.environ.get("XLA_FLAGS", "")}
     results = []
     print(f"# {info}", flush=True)
     levers = {name: getattr(a, name) for name, *_ in LEVERS}

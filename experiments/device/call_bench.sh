@@ -41,6 +41,11 @@
 #             step at 256 and 1024, the step's device trace
 #             with its costliest operations, and the step and the dt 8 ms rollouts with the
 #             Schur complement's fused Cholesky kernel (schur_solve "fused").
+#   ab:       the package's defaults beside baseline/'s, an earlier commit's package (session
+#             42: the servo references moved to the arrow split's diagonal): the soft step at 256
+#             and 1024, its trace, 256 soft rollouts of T = 30 s at dt 8 ms (also with jax.scipy's
+#             Cholesky and without the while-loop command buffers), and 1024 hard rollouts of 5 s
+#             with and without those command buffers, gated.
 # Since session 10 the package's default soft step is the arrow solve, so every row and stage
 # that means MJX's own dense Newton says --newton-hessian dense (the stages above ran so).
 # steps and rollouts ran in session 7 (docs/benchmarks.md; rollouts as the same commands inline).
@@ -210,6 +215,33 @@ case "$stage" in
     )
     gated "${rows[@]}"
     rm -rf $OUT/trace ;;
+  ab)
+    # the package's default soft step and dt 8 ms generation under two versions side by side,
+    # gated: the working tree's and baseline/'s, a copy of an earlier commit's package (session
+    # 42: `mkdir baseline && git archive 81f3128 snake_mjx experiments/params | tar -x -C baseline`, the servo
+    # references still in the dense part); PYTHONSAFEPATH keeps `python -m` from putting the
+    # working tree's package first
+    a="--max-contact-points 256 --newton-hessian arrow"
+    r="--rollouts 256 --duration 30 --batches ''"
+    base="PYTHONSAFEPATH=1 PYTHONPATH=/tmp/site:$PWD/baseline"
+    # the XLA default: the flag named (+FUSION is in the default set), so the package adds nothing
+    nocb="XLA_FLAGS=--xla_gpu_enable_command_buffer=+FUSION"
+    [ -d baseline/snake_mjx ] || { echo "ab: no baseline/snake_mjx" >&2; exit 2; }
+    rows=(
+      "base_b256|$a --batches 256|$base"
+      "new_b256|$a --batches 256|"
+      "base_rollouts256_dt8ms|$a --timestep 0.008 $r|$base"
+      "new_rollouts256_dt8ms|$a --timestep 0.008 $r|"
+      "new_rollouts256|$a $r|"
+      "new_trace_b256|$a --trace 256 --trace-dir $OUT/trace --batches ''|"
+      "new_b1024|$a --batches 1024|"
+      "new_rollouts256_cholesky_dt8ms|$a --schur-solve cholesky --timestep 0.008 $r|"
+      "new_rollouts256_dt8ms_nocb|$a --timestep 0.008 $r|$nocb"
+      "hard_rollouts1024_5s|--floors hard --rollouts 1024 --duration 5 --batches ''|"
+      "hard_rollouts1024_5s_nocb|--floors hard --rollouts 1024 --duration 5 --batches ''|$nocb"
+    )
+    gated "${rows[@]}"
+    rm -rf $OUT/trace ;;
   target)
     bench ${SOFT_UNTIL:-420} --floors soft --solvers Newton --newton-hessian arrow --max-contact-points 256 \
       --rollouts 256 --duration 30 --c-duration 1 --batches 256,1024 --steps 20 --c-steps 300 \
@@ -221,5 +253,5 @@ case "$stage" in
     IFS='|' read -r lever_args lever_name <<< "${LEVERS:---timestep 0.008|dt8ms}"
     bench ${LIMIT:-585} --floors soft --solvers Newton --newton-hessian arrow --max-contact-points 256 \
       $lever_args --rollouts 256 --duration 30 --no-c --batches '' --out $OUT/bench_soft_arrow_${lever_name}_rollouts256.json ;;
-  *) echo "usage: call_bench.sh steps|rollouts|profile|caps|levers|latency|loops|exact|now|goal|target|open" >&2; exit 2 ;;
+  *) echo "usage: call_bench.sh steps|rollouts|profile|caps|levers|latency|loops|exact|now|goal|target|open|ab" >&2; exit 2 ;;
 esac
