@@ -43,9 +43,9 @@
 #             Schur complement's fused Cholesky kernel (schur_solve "fused").
 #   ab:       the package's defaults beside baseline/'s, an earlier commit's package (session
 #             42: the servo references moved to the arrow split's diagonal): the soft step at 256
-#             and 1024, its trace, 256 soft rollouts of T = 30 s at dt 8 ms (also with jax.scipy's
-#             Cholesky and without the while-loop command buffers), and 1024 hard rollouts of 5 s
-#             with and without those command buffers, gated.
+#             and 1024, its trace, 256 soft rollouts of T = 30 s at dt 8 and 2 ms (at 8 ms also
+#             with jax.scipy's Cholesky, and under XLA's command buffers for while loops), and
+#             1024 hard rollouts of 5 s with and without those command buffers, gated.
 # Since session 10 the package's default soft step is the arrow solve, so every row and stage
 # that means MJX's own dense Newton says --newton-hessian dense (the stages above ran so).
 # steps and rollouts ran in session 7 (docs/benchmarks.md; rollouts as the same commands inline).
@@ -224,8 +224,8 @@ case "$stage" in
     a="--max-contact-points 256 --newton-hessian arrow"
     r="--rollouts 256 --duration 30 --batches ''"
     base="PYTHONSAFEPATH=1 PYTHONPATH=/tmp/site:$PWD/baseline"
-    # the XLA default: the flag named (+FUSION is in the default set), so the package adds nothing
-    nocb="XLA_FLAGS=--xla_gpu_enable_command_buffer=+FUSION"
+    # XLA's command buffers for while loops and conditionals: the rollout's scan as CUDA graphs
+    cb="XLA_FLAGS=--xla_gpu_enable_command_buffer=+WHILE,+CONDITIONAL"
     [ -d baseline/snake_mjx ] || { echo "ab: no baseline/snake_mjx" >&2; exit 2; }
     rows=(
       "base_b256|$a --batches 256|$base"
@@ -236,9 +236,10 @@ case "$stage" in
       "new_trace_b256|$a --trace 256 --trace-dir $OUT/trace --batches ''|"
       "new_b1024|$a --batches 1024|"
       "new_rollouts256_cholesky_dt8ms|$a --schur-solve cholesky --timestep 0.008 $r|"
-      "new_rollouts256_dt8ms_nocb|$a --timestep 0.008 $r|$nocb"
+      "new_rollouts256_dt8ms_cb|$a --timestep 0.008 $r|$cb"
+      "new_rollouts256_cholesky_dt8ms_cb|$a --schur-solve cholesky --timestep 0.008 $r|$cb"
       "hard_rollouts1024_5s|--floors hard --rollouts 1024 --duration 5 --batches ''|"
-      "hard_rollouts1024_5s_nocb|--floors hard --rollouts 1024 --duration 5 --batches ''|$nocb"
+      "hard_rollouts1024_5s_cb|--floors hard --rollouts 1024 --duration 5 --batches ''|$cb"
     )
     gated "${rows[@]}"
     rm -rf $OUT/trace ;;
