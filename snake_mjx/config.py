@@ -188,11 +188,14 @@ class SimConfig:
     tolerance: float = 1e-10  # never met in float32: every step runs all iterations (no jumps)
     cone: str = "pyramidal"
     # How Newton solves for its search direction: "arrow" runs MJX's Newton iterates with the
-    # soft floor's Hessian solved through the Schur complement of the robot's 20 dofs (block dofs
-    # and servo references couple to nothing but the robot; snake_mjx/newton.py): equal to round-off, 5.4-6.5x faster
-    # a soft CPU step. "dense" is MJX's Cholesky of all nv x nv. The hard floor has no block dofs,
-    # so there both are MJX's own solve; CG and elliptic cones ignore it. Runs saved before
-    # session 10 used "dense" and keep it when resumed (configfile.LEGACY_VALUES).
+    # Hessian solved through the Schur complement of the robot's 20 dofs (block dofs and servo
+    # references couple to nothing but the robot; snake_mjx/newton.py): equal to round-off,
+    # 5.4-6.5x faster a soft CPU step. "dense" is MJX's `mjx.step`, its Cholesky of all nv x nv.
+    # Since session 42 the hard floor runs the arrow too (its diagonal: the 14 servo references);
+    # before, it ran MJX's step whatever this said, so hard-floor runs saved before session 42
+    # resume with the arrow (the same iterates to round-off, not the same bits). CG and elliptic
+    # cones ignore it. Runs saved before session 10 used "dense" and keep it when resumed
+    # (configfile.LEGACY_VALUES).
     newton_hessian: str = "arrow"
     # How the arrow solve's loops are traced (newton.solve): "while" as MJX (a while loop over the
     # Newton iterations, a scan over each line search's zoom steps); "unrolled_linesearch" and
@@ -246,10 +249,9 @@ class SimConfig:
         choice = AUTO_SOLVE.get(backend, MJX_SOLVE)
         return dataclasses.replace(self, **{k: v for k, v in choice.items() if getattr(self, k) == "auto"})
 
-    def uses_arrow(self, has_blocks: bool) -> bool:
-        """Whether a step of this floor runs newton.py's arrow solve (Newton, pyramidal, blocks)."""
-        return (self.newton_hessian == "arrow" and has_blocks and self.solver == "Newton"
-                and self.cone == "pyramidal")
+    def uses_arrow(self) -> bool:
+        """Whether a step runs newton.py's arrow solve (Newton, pyramidal cones), on either floor."""
+        return self.newton_hessian == "arrow" and self.solver == "Newton" and self.cone == "pyramidal"
 
 
 @dataclasses.dataclass(frozen=True)

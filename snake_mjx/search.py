@@ -147,7 +147,7 @@ class Search:
         runs = cfg.sim.resolved(jax.default_backend())  # what "auto" solver choices run here
         solve = (f", Newton loop {runs.solver_loop}, line search {runs.line_search}, "
                  f"Schur solve {runs.schur_solve}"
-                 if cfg.sim.uses_arrow(cfg.floor.kind == "soft") else "")
+                 if cfg.sim.uses_arrow() else "")
         self.log(f"search: {len(self.seeds)} run(s) x {cfg.ga.population} individuals on the "
                  f"{cfg.floor.kind} floor, T = {cfg.objective.duration:g} s, generations "
                  f"{done}/{total}, on {where}{solve}")

@@ -60,13 +60,13 @@ class Simulator:
             Pool(self.layout, cfg.floor, cfg.robot) if cfg.floor.kind == "soft" else None
         )
         self.default_params = floor_params(cfg.floor, cfg.robot)
-        # the diagonal part of the arrow split: the block slots' slides and the servo references
-        # (world children too, each touched by its servo's row alone), so that the dense part is
-        # the robot's own 20 dofs, not 34 (docs/benchmarks.md, session 42)
+        # the diagonal part of the arrow split: the block slots' slides (none on the hard floor)
+        # and the servo references (world children too, each touched by its servo's row alone),
+        # so that the dense part is the robot's own 20 dofs, not 34 (docs/benchmarks.md, s42)
         self.arrow: Optional[arrow.ArrowLayout] = (
             arrow.arrow_layout(self.mj_model, np.append(self.layout.block_dof.ravel(),
                                                         self.layout.servo_ref_dof))
-            if cfg.sim.uses_arrow(self.layout.block_dof.size > 0) else None)
+            if cfg.sim.uses_arrow() else None)
 
     # ---- pure functions -------------------------------------------------------------------
     def model_for(self, params: FloorParams) -> mjx.Model:

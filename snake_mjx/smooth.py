@@ -21,8 +21,8 @@ Why: a GPU step is bound by its count of small kernels (docs/benchmarks.md, sess
 of ~4 us at batch 256), and a pass per tree level costs a few kernels a level. On the CPU (batch
 4, cap 256, exact line search) these took the step from 2,019 to 1,300 thunks (session 21).
 
-Used by the arrow step (`snake_mjx.newton.step`); MJX's own `mjx.step` (hard floor, dense Newton,
-CG) is untouched.
+Used by the arrow step (`snake_mjx.newton.step`, both floors since session 42); MJX's own
+`mjx.step` (dense Newton, CG, elliptic cones) is untouched.
 """
 
 from __future__ import annotations

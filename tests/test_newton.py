@@ -198,6 +198,30 @@ def test_arrow_step_equals_mjx_step(pressed):
         d = d.replace(qacc_warmstart=reference.qacc)
 
 
+def test_arrow_step_equals_mjx_step_on_the_hard_floor():
+    """On the hard floor the arrow split's diagonal is the servo references alone (no blocks):
+    the arrow step from a sliding, bent robot on the plane against `mjx.step`, to the soft test's
+    tolerances, over 20 steps with ground contacts active."""
+    cfg = ModelConfig(robot=RobotConfig(n_links=N_LINKS))
+    cfg = dataclasses.replace(cfg, floor=dataclasses.replace(cfg.floor, kind="hard"))
+    sim = Simulator(cfg)
+    assert sim.arrow.robot_dof.size == 6 + (N_LINKS - 1)
+    assert np.array_equal(sim.arrow.block_dof, np.sort(sim.layout.servo_ref_dof))
+    m = sim.model_for(sim.default_params)
+    d = jax.jit(sim.init)(m).data
+    robot = _robot_dofs(sim)
+    kick = np.random.default_rng(1).normal(0.0, 0.3, robot.size).astype(np.float32)
+    d = d.replace(qpos=d.qpos.at[sim.layout.joint_qpos].add(0.3), qvel=d.qvel.at[robot].add(kick))
+    two = jax.jit(lambda m, d: (mjx.step(m, d), newton.step(m, d, sim.arrow)))
+    for _ in range(20):
+        reference, ours = two(m, d)
+        assert int(reference._impl.ncon) > 0 and np.asarray(reference._impl.efc_force).any()
+        scale = np.linalg.norm(np.asarray(reference.qacc))
+        assert np.linalg.norm(np.asarray(ours.qacc - reference.qacc)) <= 1e-4 * scale
+        np.testing.assert_allclose(ours.qpos, reference.qpos, atol=1e-6)
+        d = reference
+
+
 def test_arrow_euler_as_accurate_as_mjx_euler(pressed):
     """The damped Euler update alone, on one forward state, against the float64 solve of
     (M + dt diag(damping)) qacc = qfrc: the block dofs' damping (the floor's dampers) and the
@@ -258,11 +282,10 @@ def test_arrow_layout_rejects_coupled_dofs(pressed):
 
 
 def test_arrow_runs_only_where_it_applies():
-    assert SimConfig().uses_arrow(has_blocks=True)  # the soft floor's default
-    assert not SimConfig().uses_arrow(has_blocks=False)  # hard floor: MJX's own solve
-    assert not SimConfig(solver="CG").uses_arrow(True)
-    assert not SimConfig(cone="elliptic").uses_arrow(True)
-    assert not SimConfig(newton_hessian="dense").uses_arrow(True)
+    assert SimConfig().uses_arrow()  # the default, on both floors
+    assert not SimConfig(solver="CG").uses_arrow()
+    assert not SimConfig(cone="elliptic").uses_arrow()
+    assert not SimConfig(newton_hessian="dense").uses_arrow()
     with pytest.raises(ValueError, match="newton_hessian"):
         SimConfig(newton_hessian="sparse")
     with pytest.raises(ValueError, match="solver_loop"):

@@ -10,7 +10,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from snake_mjx.config import ObjectiveConfig, SearchConfig
+from snake_mjx.config import ObjectiveConfig, SearchConfig, SimConfig
 from snake_mjx.params import load_params
 from snake_mjx.render import render_video, rollout_frames, write_plots
 
@@ -20,7 +20,13 @@ FPS = 10
 
 @pytest.fixture(scope="module")
 def gait():
-    cfg = dataclasses.replace(SearchConfig(), objective=ObjectiveConfig(duration=1.0))
+    # MJX's own step (newton_hessian "dense"), not the default arrow step: the render's program
+    # (Rollout.snapshots) and Rollout.single's then give the same bits, and the plot test below
+    # can ask the render's trace to be the rollout's own. The arrow step's float round-off differs
+    # between the two programs from the first step (1.5e-7 m), and the hard floor's chaos grows
+    # that to 2 cm of a link's position in 1 s (f 772.7 against 772.3; session 42, CPU).
+    cfg = dataclasses.replace(SearchConfig(), objective=ObjectiveConfig(duration=1.0),
+                              sim=SimConfig(newton_hessian="dense"))
     params = load_params(PARAMS)
     return cfg, params, rollout_frames(cfg, params, seed=0, fps=FPS)
 

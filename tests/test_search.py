@@ -216,18 +216,21 @@ def test_resume_without_a_search_is_an_error(tmp_path, capsys):
     assert not (tmp_path / "nothing").exists()
 
 
-def test_first_log_line_names_the_soft_solver_choices_that_run(tmp_path):
-    """On the soft floor the search says which Newton loop and line search its "auto" defaults
-    became on this backend (MJX's own on the CPU) and how the Schur complement is solved; the
-    hard floor has no arrow solve to name."""
+def test_first_log_line_names_the_solver_choices_that_run(tmp_path):
+    """On either floor (both run the arrow solve since session 42) the search says which Newton
+    loop and line search its "auto" defaults became on this backend (MJX's own on the CPU) and
+    how the Schur complement is solved; with MJX's own step there is no arrow solve to name."""
     import dataclasses
 
-    from snake_mjx.config import FloorConfig
+    from snake_mjx.config import FloorConfig, SimConfig
 
+    arrow = "on cpu:0, Newton loop while, line search zoom, Schur solve cholesky"
     soft = dataclasses.replace(cfg_of(generations=1), floor=FloorConfig(kind="soft"))
-    for cfg, ending in ((soft, "on cpu:0, Newton loop while, line search zoom, Schur solve cholesky"), (cfg_of(generations=1), "on cpu:0")):
+    hard = cfg_of(generations=1)
+    dense = dataclasses.replace(hard, sim=SimConfig(newton_hessian="dense"))
+    for k, (cfg, ending) in enumerate(((soft, arrow), (hard, arrow), (dense, "on cpu:0"))):
         messages = []
-        assert Search(cfg, tmp_path / cfg.floor.kind, objective=quadratic, plot=False, log=messages.append).run() == 0
+        assert Search(cfg, tmp_path / str(k), objective=quadratic, plot=False, log=messages.append).run() == 0
         assert messages[0].startswith(f"search: 1 run(s) x 16 individuals on the {cfg.floor.kind} floor")
         assert messages[0].endswith(ending), messages[0]
 

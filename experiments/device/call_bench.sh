@@ -45,7 +45,8 @@
 #             42: the servo references moved to the arrow split's diagonal): the soft step at 256
 #             and 1024, its trace, 256 soft rollouts of T = 30 s at dt 8 and 2 ms (at 8 ms also
 #             with jax.scipy's Cholesky, and under XLA's command buffers for while loops), and
-#             1024 hard rollouts of 5 s with and without those command buffers, gated.
+#             1024 hard rollouts of 5 s with and without those command buffers and beside
+#             baseline's (MJX's own step there before session 42), gated.
 # Since session 10 the package's default soft step is the arrow solve, so every row and stage
 # that means MJX's own dense Newton says --newton-hessian dense (the stages above ran so).
 # steps and rollouts ran in session 7 (docs/benchmarks.md; rollouts as the same commands inline).
@@ -238,6 +239,7 @@ case "$stage" in
       "new_rollouts256_cholesky_dt8ms|$a --schur-solve cholesky --timestep 0.008 $r|"
       "new_rollouts256_dt8ms_cb|$a --timestep 0.008 $r|$cb"
       "new_rollouts256_cholesky_dt8ms_cb|$a --schur-solve cholesky --timestep 0.008 $r|$cb"
+      "base_hard_rollouts1024_5s|--floors hard --rollouts 1024 --duration 5 --batches ''|$base"
       "hard_rollouts1024_5s|--floors hard --rollouts 1024 --duration 5 --batches ''|"
       "hard_rollouts1024_5s_cb|--floors hard --rollouts 1024 --duration 5 --batches ''|$cb"
     )
