@@ -1,5 +1,6 @@
-"""The soft floor's dofs split along the arrow (robot dofs dense, block dofs diagonal), and the
-constraint Jacobian in that split, built without ever forming the dense efc_J.
+"""The dofs split along the arrow (robot dofs dense; the soft floor's block slots and the servo
+references diagonal, on either floor), and the constraint Jacobian in that split, built without
+ever forming the dense efc_J.
 
 Why: every block slot's slide dof hangs from the world, and so does every servo reference's
 hinge; every constraint row (a link-block or link-ground contact, a servo's row, a joint limit)

@@ -1,5 +1,5 @@
-"""MJX's Newton constraint solver with the soft floor's arrow-shaped Hessian solved by its Schur
-complement instead of a dense Cholesky factorisation of all nv dofs.
+"""MJX's Newton constraint solver with the arrow-shaped Hessian (both floors since session 42)
+solved by its Schur complement instead of a dense Cholesky factorisation of all nv dofs.
 
 Why: on the soft floor nv = 574 (the robot's 20 dofs, its 14 servo references, and one slide dof
 per block slot), and MJX's Newton step forms H = M + J^T D J (nv x nv) and factorises it every
