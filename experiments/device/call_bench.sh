@@ -56,6 +56,12 @@
 # unrolled Newton loop and the exact line search, config.AUTO_SOLVE), so the rows written before
 # then that meant MJX's own loops name them ($mjx); `target` runs the defaults.
 mjx="--solver-loop while --line-search zoom"
+# shared by the stages that measure the package's soft step and its generation: the cap-256 arrow
+# step, 256 rollouts of T = 30 s, and XLA's command buffers for while loops and conditionals
+# (CUDA graphs with conditional nodes: a while loop's or scan's iterations stay on the device)
+a="--max-contact-points 256 --newton-hessian arrow"
+r="--rollouts 256 --duration 30 --batches ''"
+cb="XLA_FLAGS=--xla_gpu_enable_command_buffer=+WHILE,+CONDITIONAL"
 source experiments/device/setup.sh
 bench() { local until=$1; shift
   timeout $(( until - SECONDS )) python3 -m snake_mjx.bench "$@" 2>&1 | q
@@ -134,7 +140,6 @@ case "$stage" in
     # no host round trip per solver / line-search iteration), with Newton 2 / line search 3, the
     # device trace of its stages (bench --trace: kernels, busy and idle time) on both floors; and
     # (ROWS=rollouts) 256 soft rollouts of T = 30 s with Newton 2 / line search 3, at dt 2 and 4 ms
-    cb="XLA_FLAGS=--xla_gpu_enable_command_buffer=+WHILE,+CONDITIONAL"
     rows=(
       "soft_b256|$mjx --max-contact-points 256 --newton-hessian arrow --batches 256|"
       "soft_b256_cmdbuf|$mjx --max-contact-points 256 --newton-hessian arrow --batches 256|$cb"
@@ -169,8 +174,6 @@ case "$stage" in
     # solver_loop "unrolled": with the line search loop-free, the Newton loop is the step's last
     # while loop (a host round trip per iteration on the GPU), and its 4-iteration cap binds in
     # every batch step on the CPU, so the masked copies cost no extra iterations.
-    a="--max-contact-points 256 --newton-hessian arrow"
-    r="--rollouts 256 --duration 30 --batches ''"
     rows=(
       "soft_b256|$a $mjx --batches 256|"
       "soft_b256_exact|$a --line-search exact --solver-loop while --batches 256|"
@@ -190,8 +193,6 @@ case "$stage" in
     # each stage's costliest operations (devicetrace's "ops": what the 0.79 ms of the direction
     # and the 0.89 ms of no stage were on session 22's H200), and 256 soft rollouts of T = 30 s
     # at dt 8 and 2 ms (session 22's H200: 13.1 s at dt 8 ms)
-    a="--max-contact-points 256 --newton-hessian arrow"
-    r="--rollouts 256 --duration 30 --batches ''"
     rows=(
       "soft_b256_defaults|$a --batches 256|"
       "soft_trace_b256_defaults|$a --trace 256 --trace-dir $OUT/trace --batches ''|"
@@ -201,8 +202,6 @@ case "$stage" in
     gated "${rows[@]}"
     rm -rf $OUT/trace ;;
   goal)
-    a="--max-contact-points 256 --newton-hessian arrow"
-    r="--rollouts 256 --duration 30 --batches ''"
     bench ${C_UNTIL:-90} --floors soft --solvers Newton $a --no-mjx --rollouts 256 --c-duration 1 \
       --batches 256 --c-steps 300 --out $OUT/bench_soft_c_pool.json
     rows=(
@@ -217,16 +216,11 @@ case "$stage" in
     gated "${rows[@]}"
     rm -rf $OUT/trace ;;
   ab)
-    # the package's default soft step and dt 8 ms generation under two versions side by side,
-    # gated: the working tree's and baseline/'s, a copy of an earlier commit's package (session
-    # 42: `mkdir baseline && git archive 81f3128 snake_mjx experiments/params | tar -x -C baseline`, the servo
-    # references still in the dense part); PYTHONSAFEPATH keeps `python -m` from putting the
-    # working tree's package first
-    a="--max-contact-points 256 --newton-hessian arrow"
-    r="--rollouts 256 --duration 30 --batches ''"
+    # baseline/ is a copy of an earlier commit's package, e.g. session 42's
+    #   mkdir baseline && git archive 81f3128 snake_mjx experiments/params | tar -x -C baseline
+    # (the servo references still in the dense part); PYTHONSAFEPATH keeps `python -m` from
+    # putting the working tree's package before it
     base="PYTHONSAFEPATH=1 PYTHONPATH=/tmp/site:$PWD/baseline"
-    # XLA's command buffers for while loops and conditionals: the rollout's scan as CUDA graphs
-    cb="XLA_FLAGS=--xla_gpu_enable_command_buffer=+WHILE,+CONDITIONAL"
     [ -d baseline/snake_mjx ] || { echo "ab: no baseline/snake_mjx" >&2; exit 2; }
     rows=(
       "base_b256|$a --batches 256|$base"
