@@ -140,7 +140,7 @@ def test_arrow_direction_equals_dense_cholesky(pressed):
     exact = np.linalg.solve(np.asarray(hessian, np.float64), np.asarray(grad, np.float64))
     err_arrow, err_dense = (np.linalg.norm(x - exact) for x in (ours, dense))
     assert_no_less_exact(err_arrow, err_dense, np.linalg.norm(exact))
-    blocks = sim.arrow.block_dof
+    blocks = sim.layout.block_dof.ravel()  # the floor's blocks, not the servo references
     assert np.linalg.norm(dense[blocks]) > 0.1 * np.linalg.norm(dense)  # blocks take part
 
 
@@ -155,7 +155,7 @@ def test_arrow_constraint_rows_equal_mjx(pressed, condim):
     dense, (ours, rows) = jax.jit(lambda m, d: (mjx.fwd_position(m, d),
                                                 smooth.fwd_position(m, d, sim.arrow)))(m, d)
     jac = dense._impl.efc_J
-    assert int(jnp.count_nonzero(jac[:, sim.arrow.block_dof])) > 100  # rows reach blocks
+    assert int(jnp.count_nonzero(jac[:, sim.layout.block_dof.ravel()])) > 100  # rows reach blocks
     for name in ("efc_D", "efc_aref", "efc_pos", "efc_margin", "efc_frictionloss"):
         want, got = (np.asarray(getattr(x._impl, name)) for x in (dense, ours))
         np.testing.assert_allclose(got, want, rtol=1e-4, atol=1e-5 * max(1.0, np.abs(want).max()), err_msg=name)
@@ -266,19 +266,18 @@ def test_arrow_layout_rejects_coupled_dofs(pressed):
     # its reference alone among them), leaving the robot's own dofs dense (free joint and hinges)
     assert sim.arrow.robot_dof.size == 6 + (N_LINKS - 1)
     assert set(sim.layout.servo_ref_dof) <= set(sim.arrow.block_dof)
-    with_refs = np.append(blocks, sim.layout.servo_ref_dof)
     ref_joint = np.asarray(sim.mj_model.dof_jntid)[sim.layout.servo_ref_dof]
     first_servo = sim.mj_model.tendon_adr[sim.layout.servo_tendon[0]]  # its wraps: joint, reference
     two_refs = copy.deepcopy(sim.mj_model)  # a servo tendon through two references
     assert two_refs.wrap_objid[first_servo + 1] == ref_joint[0]
     two_refs.wrap_objid[first_servo] = ref_joint[1]
     with pytest.raises(ValueError, match="two block joints"):
-        arrow.arrow_layout(two_refs, with_refs)
+        arrow.arrow_layout(two_refs, sim.arrow.block_dof)
     arrow.arrow_layout(two_refs, blocks)  # with the references dense, nothing is wrong
     heavy = copy.deepcopy(sim.mj_model)  # tendon armature couples a reference through M
     heavy.tendon_armature[sim.layout.servo_tendon[0]] = 0.1
     with pytest.raises(ValueError, match="armature"):
-        arrow.arrow_layout(heavy, with_refs)
+        arrow.arrow_layout(heavy, sim.arrow.block_dof)
 
 
 def test_arrow_runs_only_where_it_applies():
