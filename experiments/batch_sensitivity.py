@@ -21,9 +21,9 @@ import jax
 import jax.numpy as jnp
 
 from snake_mjx.config import FloorConfig, ModelConfig, ObjectiveConfig, SimConfig
-from snake_mjx.params import load_params
-from snake_mjx.rollout import Rollout
-from snake_mjx.sim import Simulator
+from snake_mjx.control.params import load_params
+from snake_mjx.rollout.loop import Rollout
+from snake_mjx.physics.sim import Simulator
 
 PAPER_SOFT = Path(__file__).parent / "params" / "table1_soft.json"
 

@@ -25,8 +25,8 @@ from pathlib import Path
 import numpy as np
 
 from snake_mjx.config import FloorConfig, ModelConfig, SimConfig
-from snake_mjx.reference import run_targets_c
-from snake_mjx.sim import ChunkRunner, Simulator
+from snake_mjx.physics.reference import run_targets_c
+from snake_mjx.physics.sim import ChunkRunner, Simulator
 
 REST_STEPS = 400  # 0.8 s at dt = 2 ms: blocks (12 ms) and robot at rest long before
 ROWS = [(0, 8.75e3), (160, 8.75e3), (256, 8.75e3), (0, 1e3), (160, 1e3), (256, 1e3), (384, 1e3)]

@@ -31,7 +31,7 @@ from pathlib import Path
 import numpy as np
 
 from snake_mjx.config import FloorConfig
-from snake_mjx.params import load_params
+from snake_mjx.control.params import load_params
 
 RESULTS = Path(__file__).resolve().parent / "results"
 LINKS_EVERY = 25  # steps between the link positions kept for the travel angle and --top-view
@@ -62,11 +62,11 @@ def main(argv=None) -> int:
     a = p.parse_args(argv)
     import jax
 
-    from snake_mjx import plots
+    from snake_mjx.viz import plots
     from snake_mjx.config import CPGConfig, ModelConfig, ObjectiveConfig
-    from snake_mjx.objective import power, score
-    from snake_mjx.reference import Diverged, cpg_rollout_c
-    from snake_mjx.sim import Simulator
+    from snake_mjx.rollout.objective import power, score
+    from snake_mjx.physics.reference import Diverged, cpg_rollout_c
+    from snake_mjx.physics.sim import Simulator
 
     cfg = ModelConfig(floor=FloorConfig(kind="hard", condim=a.condim, rolling_friction=a.rolling_friction))
     obj = ObjectiveConfig(duration=a.duration)

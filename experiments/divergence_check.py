@@ -21,8 +21,8 @@ import numpy as np  # noqa: E402
 
 from snake_mjx import bench  # noqa: E402
 from snake_mjx.config import ObjectiveConfig  # noqa: E402
-from snake_mjx.rollout import Rollout  # noqa: E402
-from snake_mjx.sim import Simulator  # noqa: E402
+from snake_mjx.rollout.loop import Rollout  # noqa: E402
+from snake_mjx.physics.sim import Simulator  # noqa: E402
 
 
 def main():

@@ -183,7 +183,7 @@ def fig12_13(traces: Path, path: Path, panels=FIG12_13_PANELS, what: str = "") -
     data = np.load(traces)
     dt = float(data["dt"])
     panels = [pn for pn in panels if pn[0] in data]  # a one-floor validation has two of the four
-    from snake_mjx.plots import draw_top_view
+    from snake_mjx.viz.plots import draw_top_view
 
     plt = _plt()
     n_rows = (len(panels) + 1) // 2
@@ -451,12 +451,12 @@ def fig_sweep(results: Path, figures: Path) -> Path | None:
 
 
 def fig_sweep_params(results: Path, figures: Path) -> Path | None:
-    """Each best parameter of the GA per floor against E (snake_mjx.plots.sweep, as the sweep
+    """Each best parameter of the GA per floor against E (snake_mjx.viz.plots.sweep, as the sweep
     CLI draws it), from sweep_search/sweep.csv."""
     f = results / "sweep_search" / "sweep.csv"
     if not f.exists():
         return None
-    from snake_mjx import plots
+    from snake_mjx.viz import plots
 
     def number(k, v):
         return v if k == "kind" or v == "" else float(v)

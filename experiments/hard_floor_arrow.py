@@ -27,11 +27,11 @@ import jax.numpy as jnp
 import numpy as np
 from mujoco import mjx
 
-from snake_mjx import newton
+from snake_mjx.solver import newton
 from snake_mjx.config import FloorConfig, ModelConfig, ObjectiveConfig, SearchConfig, SimConfig
-from snake_mjx.params import load_params
+from snake_mjx.control.params import load_params
 from snake_mjx.render import rollout_frames
-from snake_mjx.sim import Simulator
+from snake_mjx.physics.sim import Simulator
 
 PARAMS = "experiments/params/table1_hard.json"
 STEPS = 500

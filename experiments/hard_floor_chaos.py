@@ -27,10 +27,10 @@ import jax.numpy as jnp
 import numpy as np
 
 from snake_mjx.config import CPGConfig, FloorConfig, ModelConfig, ObjectiveConfig, SimConfig
-from snake_mjx.params import load_params
-from snake_mjx.reference import cpg_rollout_c, planar_path_length, planar_separation
-from snake_mjx.rollout import Rollout
-from snake_mjx.sim import Simulator
+from snake_mjx.control.params import load_params
+from snake_mjx.physics.reference import cpg_rollout_c, planar_path_length, planar_separation
+from snake_mjx.rollout.loop import Rollout
+from snake_mjx.physics.sim import Simulator
 
 PARAMS = "experiments/params/table1_hard.json"
 SOLVERS = {"package": dict(iterations=4, ls_iterations=6, tolerance=1e-10),

@@ -22,9 +22,9 @@ from pathlib import Path
 import numpy as np
 
 from snake_mjx.config import FloorConfig, ModelConfig, SimConfig
-from snake_mjx.reference import planar_path_length, planar_separation, run_targets_c
-from snake_mjx.scripted import sidewinding_targets
-from snake_mjx.sim import ChunkRunner, Simulator
+from snake_mjx.physics.reference import planar_path_length, planar_separation, run_targets_c
+from snake_mjx.control.scripted import sidewinding_targets
+from snake_mjx.physics.sim import ChunkRunner, Simulator
 
 LEVERS = {
     "default (Newton 4, 36 slots, no cap)": {},

@@ -24,7 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
-from snake_mjx.configfile import load
+from snake_mjx.config.files import load
 
 CONFIG = Path(__file__).resolve().parent / "configs" / "repro_hard.toml"
 
@@ -37,7 +37,7 @@ def main(argv=None) -> int:
     a = p.parse_args(argv)
     import jax
 
-    from snake_mjx import engine, sharding
+    from snake_mjx.optim import engine, sharding
 
     cfg = load(a.config)
     seeds = tuple(range(a.runs))

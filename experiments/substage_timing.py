@@ -20,7 +20,7 @@ from mujoco import mjx
 from mujoco.mjx._src import constraint, passive, smooth, support
 
 from snake_mjx.bench import _model_config, in_contact_state
-from snake_mjx.sim import Simulator
+from snake_mjx.physics.sim import Simulator
 
 
 def functions():

@@ -23,8 +23,9 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from snake_mjx import engine, search
-from snake_mjx.floor import floor_set
+from snake_mjx.optim import engine
+from snake_mjx import search
+from snake_mjx.physics.floor import floor_set
 
 ULP = 2.0 ** -23  # float32's relative spacing at 1
 STEPS = (1, 2, -1)

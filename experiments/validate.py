@@ -28,8 +28,8 @@ from pathlib import Path
 
 import numpy as np
 
-from snake_mjx.configfile import load
-from snake_mjx.params import load_params, params_to_dict, with_internal
+from snake_mjx.config.files import load
+from snake_mjx.control.params import load_params, params_to_dict, with_internal
 
 RESULTS = Path(__file__).resolve().parent / "results"
 PAPER = Path(__file__).resolve().parent / "params"
@@ -51,7 +51,7 @@ def best_of(folder: Path) -> tuple[np.ndarray, dict]:
 
 def initial_individual(cfg, seed: int = 0) -> np.ndarray:
     """The first individual of a search's initial population (what 'before the search' runs)."""
-    from snake_mjx import engine, ga
+    from snake_mjx.optim import engine, ga
 
     state = engine.init([seed], cfg.ga)
     return np.asarray(ga.ask(jax_tree_first(state.ga), cfg.ga))[0]
@@ -78,8 +78,8 @@ def main(argv=None) -> int:
     import jax
     import jax.numpy as jnp
 
-    from snake_mjx.rollout import Rollout
-    from snake_mjx.sim import Simulator
+    from snake_mjx.rollout.loop import Rollout
+    from snake_mjx.physics.sim import Simulator
 
     cfgs = {"soft": load(a.soft / "config.toml"),  # the searches' own settings (levers included)
             "hard": load(a.hard / "config.toml")}

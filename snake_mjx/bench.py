@@ -51,8 +51,8 @@ def _c_model(floor: str):
     """Plain-MuJoCo model for the CPU baseline: the same MJCF on the hard floor, the full static
     field of blocks (reference.py) on the soft floor. Returns (cfg, model, layout)."""
     from snake_mjx.config import FloorConfig, ModelConfig
-    from snake_mjx.model import build_model
-    from snake_mjx.reference import build_reference_model
+    from snake_mjx.physics.model import build_model
+    from snake_mjx.physics.reference import build_reference_model
 
     cfg = ModelConfig(floor=FloorConfig(kind=floor))
     m, lay = build_model(cfg) if floor == "hard" else build_reference_model(cfg)
@@ -156,8 +156,8 @@ def bench_mjx(floor: str, batch: int, steps: int, solver: str = "CG", gate: Timi
     import jax
     import jax.numpy as jnp
 
-    from snake_mjx.scripted import sidewinding_targets
-    from snake_mjx.sim import Simulator
+    from snake_mjx.control.scripted import sidewinding_targets
+    from snake_mjx.physics.sim import Simulator
 
     cfg = _model_config(floor, solver, **levers)
     sim = Simulator(cfg)
@@ -203,7 +203,7 @@ def random_genomes(population: int):
     row's diverged members can be looked at again: experiments/divergence_check.py)."""
     import jax
 
-    from snake_mjx.ga import GENE_HIGH, GENE_LOW
+    from snake_mjx.optim.ga import GENE_HIGH, GENE_LOW
 
     key = jax.random.PRNGKey(0)
     params = GENE_LOW + (GENE_HIGH - GENE_LOW) * jax.random.uniform(key, (population, 10))
@@ -217,8 +217,8 @@ def bench_rollout(floor: str, population: int, duration: float, solver: str = "N
     import jax.numpy as jnp
 
     from snake_mjx.config import ObjectiveConfig
-    from snake_mjx.rollout import Rollout
-    from snake_mjx.sim import Simulator
+    from snake_mjx.rollout.loop import Rollout
+    from snake_mjx.physics.sim import Simulator
 
     cfg = _model_config(floor, solver, **levers)
     sim = Simulator(cfg)
@@ -248,8 +248,8 @@ def _profile_stages(sim, mx):
     composition is `Simulator.step` with a fixed joint target (mjx.forward's order)."""
     from mujoco import mjx
 
-    from snake_mjx import arrow, newton, smooth
-    from snake_mjx.sim import SimState
+    from snake_mjx.solver import arrow, newton, smooth
+    from snake_mjx.physics.sim import SimState
 
     def on_data(*fns):
         def stage(m, s, rows):
@@ -300,7 +300,7 @@ def _rows_placeholder(sim, mx, state):
 
     if sim.arrow is None:
         return None
-    from snake_mjx.arrow import constraint_rows
+    from snake_mjx.solver.arrow import constraint_rows
     shapes = jax.eval_shape(jax.vmap(lambda s: constraint_rows(mx, s.data, sim.arrow)[1]), state)
     return jax.tree_util.tree_map(lambda x: jax.numpy.zeros(x.shape, x.dtype), shapes)
 
@@ -340,7 +340,7 @@ def in_contact_state(sim, mx, batch: int):
     import jax
     import jax.numpy as jnp
 
-    from snake_mjx.scripted import sidewinding_targets
+    from snake_mjx.control.scripted import sidewinding_targets
 
     targets = jnp.asarray(sidewinding_targets(100, sim.cfg.sim.timestep))
     state = rest_state(sim, mx, batch)
@@ -359,7 +359,7 @@ def bench_profile(floor: str, batch: int, steps: int, solver: str = "Newton", on
     compiled before the first is timed, so that timings run after all the processes' compiles."""
     import jax
 
-    from snake_mjx.sim import Simulator
+    from snake_mjx.physics.sim import Simulator
 
     cfg = _model_config(floor, solver, **levers)
     sim = Simulator(cfg)
@@ -391,7 +391,7 @@ def bench_profile(floor: str, batch: int, steps: int, solver: str = "Newton", on
 def bench_trace(floor: str, batch: int, steps: int, trace_dir: str, solver: str = "Newton",
                 gate: TimingGate = _NO_GATE, in_contact: bool = True, **levers) -> dict:
     """Where a batched step's device time goes, from one profiler trace of one compiled program
-    (`snake_mjx.devicetrace`): the step's stages (`_profile_stages`, each under its own named
+    (`snake_mjx.perf.devicetrace`): the step's stages (`_profile_stages`, each under its own named
     scope) repeated `steps` times in a jitted scan, on `bench_profile`'s state (100 scripted
     sidewinding steps, the robot in contact; `in_contact=False`: the robot at rest, one compile
     less). Two compiles (that state's and the program's), where `bench_profile` needs one per
@@ -399,9 +399,9 @@ def bench_trace(floor: str, batch: int, steps: int, trace_dir: str, solver: str 
     predicates). The trace runs under the `gate`'s lock."""
     import jax
 
-    from snake_mjx import newton
-    from snake_mjx.devicetrace import trace_program
-    from snake_mjx.sim import Simulator
+    from snake_mjx.solver import newton
+    from snake_mjx.perf.devicetrace import trace_program
+    from snake_mjx.physics.sim import Simulator
 
     cfg = _model_config(floor, solver, **levers)
     sim = Simulator(cfg)
@@ -444,8 +444,8 @@ def _c_rollout_worker(args) -> float:
     import jax
 
     from snake_mjx.config import CPGConfig
-    from snake_mjx.params import load_params
-    from snake_mjx.reference import cpg_rollout_c
+    from snake_mjx.control.params import load_params
+    from snake_mjx.physics.reference import cpg_rollout_c
 
     jax.config.update("jax_platforms", "cpu")
     cfg, m, lay = _c_model(floor)
@@ -471,8 +471,8 @@ def _c_worker(args) -> tuple[int, float]:
     floor, steps = args
     import mujoco
 
-    from snake_mjx.reference import servo_step_c
-    from snake_mjx.scripted import sidewinding_targets
+    from snake_mjx.physics.reference import servo_step_c
+    from snake_mjx.control.scripted import sidewinding_targets
 
     cfg, m, lay = _c_model(floor)
     d = mujoco.MjData(m)

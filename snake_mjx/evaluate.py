@@ -24,8 +24,8 @@ from pathlib import Path
 
 import numpy as np
 
-from snake_mjx.configfile import ConfigError, parse_assignments
-from snake_mjx.params import ParamsError, load_params, params_to_dict
+from snake_mjx.config.files import ConfigError, parse_assignments
+from snake_mjx.control.params import ParamsError, load_params, params_to_dict
 
 FIELDS = ("f", "V", "P", "displacement", "W")
 MODEL_SECTIONS = ("robot", "servo", "floor", "sim")  # what --set may change
@@ -35,7 +35,7 @@ def model_config(floor: str, overrides: dict | None = None):
     """The ModelConfig of `floor` (the package defaults) with `overrides` ({section: {key: value}},
     model sections only; the floor's kind is `floor`) applied and checked as a config file's are."""
     from snake_mjx.config import FloorConfig, ModelConfig, SearchConfig
-    from snake_mjx.configfile import apply
+    from snake_mjx.config.files import apply
 
     overrides = overrides or {}
     other = sorted(set(overrides) - set(MODEL_SECTIONS))
@@ -57,8 +57,8 @@ def evaluate(floor: str, params: np.ndarray, *, runs: int = 5, seed: int = 0, du
     import jax.numpy as jnp
 
     from snake_mjx.config import ObjectiveConfig
-    from snake_mjx.rollout import Rollout
-    from snake_mjx.sim import Simulator
+    from snake_mjx.rollout.loop import Rollout
+    from snake_mjx.physics.sim import Simulator
 
     sim = Simulator(model_config(floor, model_overrides))
     ro = Rollout(sim, objective=ObjectiveConfig(duration=duration))

@@ -86,8 +86,8 @@ def rollout_frames(cfg, params, *, seed: int = 0, feedback: bool = True, fps: in
     import jax
     import jax.numpy as jnp
 
-    from snake_mjx.rollout import Rollout
-    from snake_mjx.sim import Simulator, robot_com
+    from snake_mjx.rollout.loop import Rollout
+    from snake_mjx.physics.sim import Simulator, robot_com
 
     ro = Rollout(Simulator(cfg.model), cfg.cpg, cfg.objective)
     per_frame = max(1, int(round(1.0 / (fps * ro.dt))))
@@ -177,7 +177,7 @@ def render_video(ro, frames: Frames, com0: np.ndarray, path: Path, *, width=640,
 
 def write_plots(tr, dt: float, stem: Path, title: str = "") -> list[Path]:
     """The four figures of --plot and the npz of the data behind them."""
-    from snake_mjx import plots
+    from snake_mjx.viz import plots
 
     link_pos = np.asarray(tr.link_pos)
     t = (np.arange(link_pos.shape[0]) + 1) * dt
@@ -222,7 +222,7 @@ def main(argv=None) -> int:
     import dataclasses
 
     from snake_mjx.config import ObjectiveConfig, SearchConfig
-    from snake_mjx.params import ParamsError, load_params
+    from snake_mjx.control.params import ParamsError, load_params
 
     try:
         params = load_params(a.params)

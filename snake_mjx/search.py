@@ -39,7 +39,7 @@ from typing import Callable, Optional
 import numpy as np
 
 from snake_mjx.config import SearchConfig
-from snake_mjx.configfile import ConfigError, apply, differences, dumps, load, parse_assignments
+from snake_mjx.config.files import ConfigError, apply, differences, dumps, load, parse_assignments
 
 # Keys that may change when a run is continued: how long it runs and how it checkpoints.
 RESUMABLE_CHANGES = ("ga.generations", "run.checkpoint_every", "run.keep_checkpoints")
@@ -62,7 +62,7 @@ def write_atomic(path: Path, text: str) -> None:
 
 
 def history_csv(history: np.ndarray) -> str:
-    from snake_mjx.engine import HISTORY_FIELDS
+    from snake_mjx.optim.engine import HISTORY_FIELDS
 
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
@@ -74,7 +74,7 @@ def history_csv(history: np.ndarray) -> str:
 
 def best_record(params: np.ndarray, f: float, V: float, P: float, generation: int, **extra) -> dict:
     """best.json: the parameters by name, then params.RECORD_KEYS (so it loads as a parameter file)."""
-    from snake_mjx.params import params_to_dict
+    from snake_mjx.control.params import params_to_dict
 
     return {**params_to_dict(params), "f": float(f), "V": float(V), "P": float(P),
             "generation": int(generation), **extra}
@@ -115,8 +115,8 @@ class Search:
     def run(self) -> int:
         import jax
 
-        from snake_mjx import engine, sharding
-        from snake_mjx.checkpoint import Checkpoints
+        from snake_mjx.optim import engine, sharding
+        from snake_mjx.optim.checkpoint import Checkpoints
 
         cfg, out = self.cfg, self.out
         out.mkdir(parents=True, exist_ok=True)
@@ -204,7 +204,7 @@ class Search:
     def _write(self, state, history: np.ndarray) -> None:
         import jax
 
-        from snake_mjx import ga
+        from snake_mjx.optim import ga
 
         if jax.process_index() != 0:  # multi-host: the GA state is the same everywhere; one writes
             return
@@ -219,7 +219,8 @@ class Search:
     def _finish(self, state, history: np.ndarray) -> None:
         if not self.plot:
             return
-        from snake_mjx import ga, plots
+        from snake_mjx.optim import ga
+        from snake_mjx.viz import plots
 
         plots.convergence(dict(zip(self.names, history)), self.out / "convergence.png",
                           f"{self.cfg.floor.kind} floor, population {self.cfg.ga.population}, "
@@ -347,9 +348,9 @@ def top_view_writer(cfg: SearchConfig, duration: Optional[float] = None):
         import jax
         import jax.numpy as jnp
 
-        from snake_mjx import plots
-        from snake_mjx.rollout import Rollout
-        from snake_mjx.sim import Simulator
+        from snake_mjx.viz import plots
+        from snake_mjx.rollout.loop import Rollout
+        from snake_mjx.physics.sim import Simulator
 
         obj = cfg.objective if duration is None else dc.replace(cfg.objective, duration=duration)
         ro = Rollout(Simulator(cfg.model), cfg.cpg, obj)
@@ -364,7 +365,7 @@ def top_view_writer(cfg: SearchConfig, duration: Optional[float] = None):
 
 def main(argv=None) -> int:
     a = parser().parse_args(argv)
-    from snake_mjx import sharding
+    from snake_mjx.optim import sharding
 
     sharding.initialize()  # multi-host when the cluster variables are set (docs/scaling.md)
     try:

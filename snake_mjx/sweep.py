@@ -39,7 +39,7 @@ from typing import NamedTuple, Optional
 import numpy as np
 
 from snake_mjx.config import SearchConfig
-from snake_mjx.configfile import ConfigError
+from snake_mjx.config.files import ConfigError
 from snake_mjx.search import (Search, _Parser, add_config_arguments, check_saved_config, resolve,
                               run_dirs, write_atomic)
 
@@ -95,7 +95,7 @@ def group_cfg(cfg: SearchConfig, kind: str) -> SearchConfig:
 
 def floor_params_of(cfg: SearchConfig, floors: list[Floor]):
     """(F,) FloorParams of a group of floors of one kind."""
-    from snake_mjx.floor import floor_set
+    from snake_mjx.physics.floor import floor_set
 
     Es = [f.E for f in floors] if floors[0].kind == "soft" else []
     return floor_set(cfg.floor, cfg.robot, Es, [f.friction for f in floors])
@@ -113,8 +113,8 @@ class SweepEvaluator:
         import jax
         import jax.numpy as jnp
 
-        from snake_mjx.rollout import Rollout
-        from snake_mjx.sim import Simulator
+        from snake_mjx.rollout.loop import Rollout
+        from snake_mjx.physics.sim import Simulator
 
         self.cfg = cfg
         ro = Rollout(Simulator(cfg.model), cfg.cpg, cfg.objective)
@@ -160,7 +160,7 @@ def per_floor_params(path: Path, floors: list[Floor]) -> np.ndarray:
     """(F, P) parameters of each floor from a search sweep's sweep.csv, in the order of `floors`:
     so that `--mode evaluate` re-scores each floor's optimum on fresh perturbed starts (the search's
     best f is the luckiest single draw of many, biased low)."""
-    from snake_mjx.cpg import INTERNAL_NAMES, PARAM_NAMES
+    from snake_mjx.control.cpg import INTERNAL_NAMES, PARAM_NAMES
 
     try:
         table = list(csv.DictReader(Path(path).open()))
@@ -219,7 +219,7 @@ def search_rows(cfg: SearchConfig, floors: list[Floor], out: Path, log=None) -> 
     column says how far each got; the groups not started get none."""
     import jax
 
-    from snake_mjx.engine import rollout_objective
+    from snake_mjx.optim.engine import rollout_objective
 
     log = log or _log
     found, ran = {}, set()  # floor -> row; kinds started
@@ -294,7 +294,7 @@ def main(argv=None) -> int:
         print(f"error: {e}", file=sys.stderr)
         return 2
     if a.mode == "evaluate":
-        from snake_mjx.params import ParamsError, load_params
+        from snake_mjx.control.params import ParamsError, load_params
 
         try:
             params = per_floor_params(a.params, floors) if a.params.endswith(".csv") else load_params(a.params)
@@ -314,7 +314,7 @@ def main(argv=None) -> int:
         code, rows = search_rows(cfg, floors, out)
     if rows:
         write_atomic(out / "sweep.csv", rows_csv(rows))
-        from snake_mjx import plots
+        from snake_mjx.viz import plots
 
         plots.sweep(rows, out, params=a.mode == "search")
         print(f"wrote {out / 'sweep.csv'}")

@@ -16,9 +16,9 @@ import numpy as np
 import pytest
 
 from snake_mjx.config import FloorConfig, ModelConfig, RobotConfig, SimConfig
-from snake_mjx.reference import run_targets_c
-from snake_mjx.scripted import sidewinding_targets
-from snake_mjx.sim import ChunkRunner, Simulator
+from snake_mjx.physics.reference import run_targets_c
+from snake_mjx.control.scripted import sidewinding_targets
+from snake_mjx.physics.sim import ChunkRunner, Simulator
 
 CHUNK = 200  # steps per jitted chunk (0.4 s at dt = 2 ms)
 SETTLE_STEPS = 400  # 0.8 s: blocks (time constant 12 ms) and robot are at rest well before

@@ -9,7 +9,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from snake_mjx.cholesky_kernel import spd_solve
+from snake_mjx.solver.cholesky_kernel import spd_solve
 
 
 def _spd(n: int, batch: int, condition: float, seed: int = 0):

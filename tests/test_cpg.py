@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from snake_mjx import cpg, params
+from snake_mjx.control import cpg, params
 from snake_mjx.config import CPGConfig, RobotConfig
 
 CFG = CPGConfig()

@@ -1,4 +1,4 @@
-"""`snake_mjx.devicetrace`: a profiler trace's device time attributed to named stages (what
+"""`snake_mjx.perf.devicetrace`: a profiler trace's device time attributed to named stages (what
 `bench --trace` reports for the GPU step), checked on the CPU backend with a program whose stages'
 costs are known apart."""
 
@@ -8,8 +8,8 @@ import jax
 import jax.numpy as jnp
 import pytest
 
-from snake_mjx import devicetrace
-from snake_mjx.devicetrace import OTHER, DeviceOp
+from snake_mjx.perf import devicetrace
+from snake_mjx.perf.devicetrace import OTHER, DeviceOp
 
 
 def _op(name, start, duration):
@@ -106,7 +106,8 @@ def test_bench_trace_finds_every_stage_of_the_hard_step(tmp_path):
     """`bench --trace` on the hard floor's step (the arrow step since session 42, its diagonal the
     servo references): each of its stages (the block pool aside, which the hard floor lacks) and
     each part of the arrow solve runs kernels under its scope, and they are most of the step's."""
-    from snake_mjx import bench, newton
+    from snake_mjx import bench
+    from snake_mjx.solver import newton
 
     result = bench.bench_trace("hard", 2, 3, str(tmp_path), "Newton", in_contact=False)  # one compile
     stages = {s["stage"]: s for s in result["stages"]}

@@ -48,7 +48,7 @@ def test_evaluate_rejects_bad_parameter_files(tmp_path):
 
 
 def test_a_search_best_json_is_a_parameter_file():
-    from snake_mjx.params import RECORD_KEYS, load_params, params_from_dict
+    from snake_mjx.control.params import RECORD_KEYS, load_params, params_from_dict
     from snake_mjx.search import best_record
 
     rec = best_record(load_params(HARD), 812.5, 0.2, 300.0, 7, seed=0, floor="hard")
@@ -59,7 +59,7 @@ def test_a_search_best_json_is_a_parameter_file():
 
 
 def test_parameter_files_with_internal_parameters():
-    from snake_mjx.params import params_from_dict, params_to_dict
+    from snake_mjx.control.params import params_from_dict, params_to_dict
 
     base = json.loads(HARD.read_text())
     full = {**base, "beta": 5.0, "w_fe": 2.5, "tau": 0.25, "tau_prime": 0.5, "u0": 1.2}
@@ -73,7 +73,7 @@ def test_parameter_files_with_internal_parameters():
 
 def test_evaluate_set_changes_the_model_and_rejects_what_is_not_the_model(capsys):
     from snake_mjx.evaluate import model_config
-    from snake_mjx.sim import Simulator
+    from snake_mjx.physics.sim import Simulator
 
     cfg = model_config("hard", {"sim": {"timestep": 0.004, "iterations": 2}})
     assert (cfg.floor.kind, cfg.sim.timestep, cfg.sim.iterations) == ("hard", 0.004, 2)

@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
-from snake_mjx.cpg import PARAM_NAMES
+from snake_mjx.control.cpg import PARAM_NAMES
 
 ROOT = Path(__file__).resolve().parents[1]
 

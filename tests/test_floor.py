@@ -1,6 +1,6 @@
 """Issue 2, shows 2-4 and 6: the near-robot soft floor against plain MuJoCo on a full field.
 
-The reference (`snake_mjx.reference`) is the same robot on a static field of real blocks, one per
+The reference (`snake_mjx.physics.reference`) is the same robot on a static field of real blocks, one per
 2 cm cell, at least 1.6 m x 0.6 m, simulated by MuJoCo's C engine with its own collision search.
 """
 
@@ -13,9 +13,9 @@ import pytest
 
 from conftest import SETTLE_STEPS
 from snake_mjx.config import GRAVITY, ModelConfig
-from snake_mjx.sim import trace_of
-from snake_mjx.reference import block_qpos, planar_path_length, planar_separation, servo_step_c
-from snake_mjx.scripted import sidewinding_targets
+from snake_mjx.physics.sim import trace_of
+from snake_mjx.physics.reference import block_qpos, planar_path_length, planar_separation, servo_step_c
+from snake_mjx.control.scripted import sidewinding_targets
 
 CFG = ModelConfig()
 WEIGHT = CFG.robot.total_mass * GRAVITY

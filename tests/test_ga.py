@@ -5,7 +5,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from snake_mjx import ga
+from snake_mjx.optim import ga
 
 CFG = ga.GAConfig(population=64, generations=60, truncation_rank=32, elite=2)
 

@@ -8,7 +8,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from snake_mjx import linesearch
+from snake_mjx.solver import linesearch
 
 
 def _rows(seed: int, ne: int = 3, nf: int = 14, nc: int = 200):

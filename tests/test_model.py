@@ -95,7 +95,7 @@ def test_a_contact_cap_on_the_soft_floor_warns():
     import warnings
 
     from snake_mjx.config import FloorConfig, ModelConfig, SimConfig
-    from snake_mjx.sim import Simulator
+    from snake_mjx.physics.sim import Simulator
 
     with pytest.warns(UserWarning, match="max_contact_points = 160 on the soft floor"):
         Simulator(ModelConfig(sim=SimConfig(max_contact_points=160)))
@@ -111,7 +111,7 @@ def test_a_timestep_past_the_soft_floors_checked_range_warns():
     import warnings
 
     from snake_mjx.config import ModelConfig, SimConfig
-    from snake_mjx.sim import Simulator
+    from snake_mjx.physics.sim import Simulator
 
     with pytest.warns(UserWarning, match="timestep = 0.012 s on the soft floor"):
         Simulator(ModelConfig(sim=SimConfig(timestep=0.012)))

@@ -14,9 +14,10 @@ from mujoco import mjx
 from mujoco.mjx._src import solver as mjx_solver
 from mujoco.mjx._src import support
 
-from snake_mjx import arrow, bench, linesearch, newton, smooth
+from snake_mjx.solver import arrow, linesearch, newton, smooth
+from snake_mjx import bench
 from snake_mjx.config import ModelConfig, RobotConfig, SimConfig
-from snake_mjx.sim import Simulator, SimState
+from snake_mjx.physics.sim import Simulator, SimState
 
 N_LINKS = 8  # the pressed state's robot (_pressed)
 

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from snake_mjx.config import ObjectiveConfig, SearchConfig, SimConfig
-from snake_mjx.params import load_params
+from snake_mjx.control.params import load_params
 from snake_mjx.render import render_video, rollout_frames, write_plots
 
 PARAMS = "experiments/params/table1_hard.json"

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from snake_mjx.config import FloorConfig, ModelConfig
-from snake_mjx.reference import servo_step_c
+from snake_mjx.physics.reference import servo_step_c
 from conftest import CHUNK, Bundle
 
 SPIN = 2.0  # rad/s about the body axis (x)
@@ -74,7 +74,7 @@ def test_condim_3_rolls_for_free_condim_6_brakes(hard, rolling_floor):
 def test_condim_6_sensors_read_the_same_weight(rolling_floor, hard):
     """The condim-6 pyramid has 10 rows per contact, not 4: the tactile decode must sum them all
     (a robot at rest reads its weight through the sensors' normal component either way)."""
-    from snake_mjx.sensors import link_contact_force
+    from snake_mjx.physics.sensors import link_contact_force
 
     for bundle in (hard, rolling_floor):
         state = bundle.sim.init(bundle.mx)

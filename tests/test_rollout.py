@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 
 from snake_mjx.config import CPGConfig, FloorConfig, ModelConfig, ObjectiveConfig, SimConfig
-from snake_mjx.ga import GENE_HIGH, GENE_LOW
-from snake_mjx.reference import Diverged, cpg_rollout_c, planar_path_length, planar_separation, servo_step_c
-from snake_mjx.rollout import Rollout
-from snake_mjx.sim import Simulator
+from snake_mjx.optim.ga import GENE_HIGH, GENE_LOW
+from snake_mjx.physics.reference import Diverged, cpg_rollout_c, planar_path_length, planar_separation, servo_step_c
+from snake_mjx.rollout.loop import Rollout
+from snake_mjx.physics.sim import Simulator
 from conftest import SHORT_ROBOT
 from test_cpg import load_params
 
@@ -203,7 +203,7 @@ def test_feedback_off_ignores_sensor_weights(short_rollout):
 
 
 def test_diverged_simulation_is_flagged_not_scored():
-    from snake_mjx.objective import score
+    from snake_mjx.rollout.objective import score
 
     obj = ObjectiveConfig(duration=1.0)
     s = score(jnp.zeros(3), jnp.array([jnp.nan, 0.0, 0.0]), jnp.array(5.0), jnp.array(False), obj)

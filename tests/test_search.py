@@ -22,9 +22,9 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from snake_mjx import engine
+from snake_mjx.optim import engine
 from snake_mjx.config import GAConfig, RunConfig, SearchConfig
-from snake_mjx.configfile import ConfigError, dumps, loads
+from snake_mjx.config.files import ConfigError, dumps, loads
 from snake_mjx.search import Search, main
 
 TARGET = jnp.array([1.2, 0.4, 0.8, 1.6, 0.1, 1.9, 0.05, -0.1, 0.15, -0.05])
@@ -66,8 +66,8 @@ def test_search_improves_and_best_never_worsens(tmp_path):
 def test_internal_genes_reach_best_json_and_load_back(tmp_path):
     """--internal-genes: 15 genes per individual, best.json names all 15, and it loads as a
     parameter file of 15 values (snake_mjx.evaluate --params)."""
-    from snake_mjx.cpg import INTERNAL_NAMES
-    from snake_mjx.params import load_params
+    from snake_mjx.control.cpg import INTERNAL_NAMES
+    from snake_mjx.control.params import load_params
 
     target = jnp.concatenate([TARGET, jnp.array([5.0, 3.0, 0.2, 0.4, 1.0])])
     seen = []
@@ -178,7 +178,7 @@ def test_saved_config_from_before_a_new_field_keeps_its_old_value(key, old, new)
                          ids=lambda p: p.name)
 def test_every_experiment_config_loads(path):
     """A typo in an experiment's config would otherwise first show on a device machine."""
-    from snake_mjx.configfile import load
+    from snake_mjx.config.files import load
 
     cfg = load(path)
     assert loads(dumps(cfg)) == cfg

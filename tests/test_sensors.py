@@ -14,8 +14,8 @@ import pytest
 from mujoco import mjx
 
 from snake_mjx.config import FloorConfig, ModelConfig
-from snake_mjx.model import build_mjcf, initial_link_centres, make_layout
-from snake_mjx.sensors import link_frame_force, tactile
+from snake_mjx.physics.model import build_mjcf, initial_link_centres, make_layout
+from snake_mjx.physics.sensors import link_frame_force, tactile
 
 CFG = ModelConfig(floor=FloorConfig(kind="hard"))
 PUSH = 20.0  # N

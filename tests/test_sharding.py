@@ -27,9 +27,9 @@ import sys
 import numpy as np
 import pytest
 
-from snake_mjx.checkpoint import Checkpoints
-from snake_mjx.cpg import PARAM_NAMES
-from snake_mjx.engine import HISTORY_FIELDS
+from snake_mjx.optim.checkpoint import Checkpoints
+from snake_mjx.control.cpg import PARAM_NAMES
+from snake_mjx.optim.engine import HISTORY_FIELDS
 from conftest import SHORT_ROBOT
 
 # 6 individuals on 4 devices: 2 padded members

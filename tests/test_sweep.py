@@ -12,11 +12,12 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from snake_mjx import engine, sweep
+from snake_mjx.optim import engine
+from snake_mjx import sweep
 from snake_mjx.config import FloorConfig, GAConfig, ModelConfig, ObjectiveConfig, RunConfig, SearchConfig
-from snake_mjx.params import load_params
-from snake_mjx.rollout import Rollout
-from snake_mjx.sim import Simulator
+from snake_mjx.control.params import load_params
+from snake_mjx.rollout.loop import Rollout
+from snake_mjx.physics.sim import Simulator
 from snake_mjx.sweep import (Floor, SweepEvaluator, floor_params_of, group_cfg, main, parse_moduli,
                              per_floor_params)
 from conftest import SHORT_ROBOT
@@ -33,7 +34,7 @@ TABLE1_SOFT = "experiments/params/table1_soft.json"
 def test_parse_moduli():
     vals = parse_moduli("1e3:1e5:3,hard")
     assert vals[-1] == "hard" and np.allclose(vals[:3], [1e3, 1e4, 1e5])
-    from snake_mjx.configfile import ConfigError
+    from snake_mjx.config.files import ConfigError
 
     with pytest.raises(ConfigError):
         parse_moduli("1e3:1e2:4")
@@ -87,8 +88,8 @@ def test_hard_sweep_member_equals_a_single_floor_run():
 
 
 def test_per_floor_params_reads_a_search_sweeps_rows_by_floor(tmp_path):
-    from snake_mjx.configfile import ConfigError
-    from snake_mjx.cpg import PARAM_NAMES
+    from snake_mjx.config.files import ConfigError
+    from snake_mjx.control.cpg import PARAM_NAMES
 
     rows = [("soft", "1930.69773", 0.1), ("hard", "", 0.2)]
     (tmp_path / "sweep.csv").write_text("kind,E,friction,f_mean," + ",".join(PARAM_NAMES) + "\n" + "".join(

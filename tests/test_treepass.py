@@ -8,8 +8,8 @@ import mujoco
 import numpy as np
 from mujoco import mjx
 
-from snake_mjx import smooth
-from snake_mjx.treepass import tree_passes
+from snake_mjx.solver import smooth
+from snake_mjx.solver.treepass import tree_passes
 
 MIXED = """
 <mujoco>

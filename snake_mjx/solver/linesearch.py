@@ -22,7 +22,7 @@ The step it returns minimises f along p (to round-off), where MJX's zoom stops o
 tolerance * ls_tolerance * |p| * trace(M) or its iterations run out: the two give the same Newton
 iterates to the zoom's tolerance (tests/test_linesearch.py; the 2 s check against plain MuJoCo
 in experiments/lever_fidelity.py). It reaches into MJX's private solver module (`_LSPoint`, the
-`Context`) like snake_mjx.newton, hence the pinned mujoco-mjx.
+`Context`) like snake_mjx.solver.newton, hence the pinned mujoco-mjx.
 """
 
 from __future__ import annotations

@@ -38,7 +38,7 @@ import numpy as np
 from mujoco import mjx
 
 from snake_mjx.config import GRAVITY, FloorConfig, RobotConfig
-from snake_mjx.model import PARK_HEIGHT, Layout
+from snake_mjx.physics.model import PARK_HEIGHT, Layout
 
 
 class FloorParams(NamedTuple):

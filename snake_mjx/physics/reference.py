@@ -14,7 +14,7 @@ import mujoco
 import numpy as np
 
 from snake_mjx.config import ModelConfig
-from snake_mjx.model import (Layout, block_body_xml, ground_xml, make_layout, options_xml, robot_xml,
+from snake_mjx.physics.model import (Layout, block_body_xml, ground_xml, make_layout, options_xml, robot_xml,
                              servo_tendons_xml)
 
 
@@ -146,7 +146,7 @@ def cpg_rollout_c(cfg: ModelConfig, m: mujoco.MjModel, layout: Layout, params, k
     torque per step, com after settling); `on_step(d)`, if given, sees the data after each step."""
     import jax
 
-    from snake_mjx import cpg
+    from snake_mjx.control import cpg
 
     net = cpg.network(np.asarray(params, np.float64), layout.n_joints, cpg_cfg)
     dt = cfg.sim.timestep

@@ -1,12 +1,12 @@
 """The smooth (constraint-free) part of the soft floor's step: `mjx.forward` up to the
 constraint solve, as MJX 3.17.0 does it, except for how three things are computed (and the
-constraint rows, which `snake_mjx.arrow` builds in the arrow split). The values are MJX's to
+constraint rows, which `snake_mjx.solver.arrow` builds in the arrow split). The values are MJX's to
 float round-off (tests/test_newton.py, tests/test_treepass.py).
 
 - The tree passes. MJX walks the body tree one depth level at a time in seven passes (the poses,
   subtree centres of mass, composite inertias, velocities, accelerations, forces, applied
   forces); `body_kinematics`, `com_pos`, `crb`, `com_vel`, `rne` and `xfrc_qfrc` take them from
-  `snake_mjx.treepass` (pointer jumping for the poses, 0/1 products for the sums).
+  `snake_mjx.solver.treepass` (pointer jumping for the poses, 0/1 products for the sums).
 - The applied forces: `mjx.fwd_acceleration` turns the bodies' applied forces (`xfrc_applied`)
   into generalised forces by building an (nv, 3) Jacobian pair per body, each behind its own tree
   scan (on the soft floor 570 bodies x 574 dofs, 6.2 ms of a CPU step in session 11), for a force
@@ -21,7 +21,7 @@ Why: a GPU step is bound by its count of small kernels (docs/benchmarks.md, sess
 of ~4 us at batch 256), and a pass per tree level costs a few kernels a level. On the CPU (batch
 4, cap 256, exact line search) these took the step from 2,019 to 1,300 thunks (session 21).
 
-Used by the arrow step (`snake_mjx.newton.step`, both floors since session 42); MJX's own
+Used by the arrow step (`snake_mjx.solver.newton.step`, both floors since session 42); MJX's own
 `mjx.step` (dense Newton, CG, elliptic cones) is untouched.
 """
 
@@ -39,8 +39,8 @@ from mujoco.mjx._src import smooth as mjx_smooth
 from mujoco.mjx._src import support as mjx_support
 from mujoco.mjx._src.types import DisableBit, JointType
 
-from snake_mjx.arrow import ArrowLayout, RowBlocks, constraint_rows, solve_mass
-from snake_mjx.treepass import TreePasses
+from snake_mjx.solver.arrow import ArrowLayout, RowBlocks, constraint_rows, solve_mass
+from snake_mjx.solver.treepass import TreePasses
 
 
 def xfrc_qfrc(m: mjx.Model, d: mjx.Data, tree: TreePasses) -> jax.Array:

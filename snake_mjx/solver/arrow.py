@@ -10,7 +10,7 @@ MJX's `make_constraint` builds the dense matrix from an (nv, 3) Jacobian pair pe
 (4.6 ms of a CPU step at batch 4, cap 256), and the Newton solve then reads it twice per
 iteration. `constraint_rows` builds the same rows in the compact form (`RowBlocks`: the contact
 Jacobians over the robot's dofs and the block's one, as MJX 3.17.0's `_efc_contact_pyramidal`
-takes them over all nv), `ArrowJacobian` multiplies by them, and `snake_mjx.newton` solves the
+takes them over all nv), `ArrowJacobian` multiplies by them, and `snake_mjx.solver.newton` solves the
 arrow-shaped Hessian with them. The rows are MJX's to float round-off (tests/test_newton.py).
 
 This reaches into MJX's private constraint module (`mujoco.mjx._src.constraint`: `_Efc`, `_kbi`
@@ -31,7 +31,7 @@ from mujoco.mjx._src import constraint as mjx_constraint
 from mujoco.mjx._src import support
 from mujoco.mjx._src.types import DisableBit
 
-from snake_mjx.treepass import TreePasses, tree_passes
+from snake_mjx.solver.treepass import TreePasses, tree_passes
 
 
 class ArrowLayout(NamedTuple):
@@ -45,7 +45,7 @@ class ArrowLayout(NamedTuple):
     block_diag_adr: np.ndarray  # (nb,) address of each block dof's diagonal entry of M
     body_robot_mask: np.ndarray  # (nbody, nr) bool: robot dof j moves body b
     body_block: np.ndarray  # (nbody,) index into block_dof of the body's dof, -1 if not a block
-    tree: TreePasses  # the body tree's passes (the blocks are leaves): snake_mjx.treepass
+    tree: TreePasses  # the body tree's passes (the blocks are leaves): snake_mjx.solver.treepass
 
     def assemble(self, robot_part: jax.Array, block_part: jax.Array) -> jax.Array:
         """The (nv,) vector with these values at the robot and at the block dofs."""

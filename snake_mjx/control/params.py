@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from snake_mjx.cpg import INTERNAL_NAMES, PARAM_NAMES, has_internal
+from snake_mjx.control.cpg import INTERNAL_NAMES, PARAM_NAMES, has_internal
 
 
 # What a search's best.json holds beside the parameters (search.best_record): such a file can be

@@ -12,7 +12,7 @@ import jax.numpy as jnp
 import numpy as np
 from mujoco import mjx
 
-from snake_mjx.model import Layout
+from snake_mjx.physics.model import Layout
 
 
 def contact_forces_world(m: mjx.Model, d: mjx.Data) -> jax.Array:

@@ -14,7 +14,7 @@ import tomllib
 from pathlib import Path
 from typing import Any
 
-from snake_mjx.config import SearchConfig
+from snake_mjx.config.schema import SearchConfig
 
 
 RESOLVED_HEADER = "# snake_mjx search configuration (every value resolved)"

@@ -20,14 +20,14 @@ Newton iterates as MJX's (same line search, same constraint update, same stoppin
 linear algebra of the search direction changes, so results differ from `mjx.step` by float
 round-off alone (tests/test_newton.py checks the direction against MJX's dense solve and a step
 against `mjx.step`). `SimConfig.line_search = "exact"` swaps MJX's zoom line search for
-`snake_mjx.linesearch`'s exact one (the same iterates to the zoom's tolerance). The dofs' split
+`snake_mjx.solver.linesearch`'s exact one (the same iterates to the zoom's tolerance). The dofs' split
 and the constraint Jacobian in it (never the dense efc_J: its robot columns and one block entry
-per row) are `snake_mjx.arrow`'s.
+per row) are `snake_mjx.solver.arrow`'s.
 
 This reaches into MJX's private solver module (`mujoco.mjx._src.solver`: `Context`,
 `_linesearch`, `_update_constraint`, and `_while_loop_scan`, swapped while an unrolled solve is
 traced), which is why mujoco and mujoco-mjx are pinned (3.17.0); `step` mirrors `mjx.forward`
-+ `mjx.euler` of that version, its smooth part from `snake_mjx.smooth`.
++ `mjx.euler` of that version, its smooth part from `snake_mjx.solver.smooth`.
 """
 
 from __future__ import annotations
@@ -42,11 +42,11 @@ from mujoco.mjx._src import forward as mjx_forward
 from mujoco.mjx._src import solver as mjx_solver
 from mujoco.mjx._src.types import DisableBit
 
-from snake_mjx.arrow import ArrowJacobian, ArrowLayout, RowBlocks, mass_parts, solve_mass
-from snake_mjx.cholesky_kernel import spd_solve
+from snake_mjx.solver.arrow import ArrowJacobian, ArrowLayout, RowBlocks, mass_parts, solve_mass
+from snake_mjx.solver.cholesky_kernel import spd_solve
 from snake_mjx.config import LINE_SEARCHES, SCHUR_SOLVES, SOLVER_LOOPS
-from snake_mjx.linesearch import exact_linesearch
-from snake_mjx.smooth import smooth_dynamics
+from snake_mjx.solver.linesearch import exact_linesearch
+from snake_mjx.solver.smooth import smooth_dynamics
 
 
 def arrow_hessian_solve(m: mjx.Model, d: mjx.Data, active: jax.Array, grad: jax.Array,

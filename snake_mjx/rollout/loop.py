@@ -19,12 +19,12 @@ import jax
 import jax.numpy as jnp
 from mujoco import mjx
 
-from snake_mjx import cpg
+from snake_mjx.control import cpg
 from snake_mjx.config import CPGConfig, ObjectiveConfig
-from snake_mjx.floor import FloorParams
-from snake_mjx.objective import Score, power, score
-from snake_mjx.sensors import tactile
-from snake_mjx.sim import SimState, Simulator, applied_joint_torque, links_com, robot_com
+from snake_mjx.physics.floor import FloorParams
+from snake_mjx.rollout.objective import Score, power, score
+from snake_mjx.physics.sensors import tactile
+from snake_mjx.physics.sim import SimState, Simulator, applied_joint_torque, links_com, robot_com
 
 
 class Trace(NamedTuple):

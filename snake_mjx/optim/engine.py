@@ -18,10 +18,10 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from snake_mjx import ga
+from snake_mjx.optim import ga
 from snake_mjx.config import GAConfig, SearchConfig
-from snake_mjx.floor import FloorParams
-from snake_mjx.sharding import over_devices
+from snake_mjx.physics.floor import FloorParams
+from snake_mjx.optim.sharding import over_devices
 
 # Columns of a run's history (one row per generation); f statistics are over finite f.
 HISTORY_FIELDS = ("generation", "best_f", "mean_f", "worst_f", "best_V", "best_P", "diverged")
@@ -136,8 +136,8 @@ def flat_population(model, cpg_cfg, objective, feedback: bool):
     over every device (padding when it does not divide). Cached per configuration, so objectives
     that differ only in how they arrange the batch share one compiled program when called
     eagerly; inside another jit it is traced inline."""
-    from snake_mjx.rollout import Rollout
-    from snake_mjx.sim import Simulator
+    from snake_mjx.rollout.loop import Rollout
+    from snake_mjx.physics.sim import Simulator
 
     ro = Rollout(Simulator(model), cpg_cfg, objective)
     return jax.jit(over_devices(lambda p, k, f: ro.population(p, k, f, feedback=feedback)))
@@ -168,7 +168,7 @@ def _rollout_objective(cfg: SearchConfig, floors_key, aggregate: Optional[str]) 
     over them, V and P the mean. The whole batch R * P * F is one `vmap` (`flat_population`).
     `aggregate` defaults to `cfg.run.aggregate`.
     """
-    from snake_mjx.floor import floor_set
+    from snake_mjx.physics.floor import floor_set
 
     shared = floor_set(cfg.floor, cfg.robot, cfg.run.floor_E, cfg.run.floor_friction)  # (F,)
     floors = None if floors_key is None else FloorParams(
@@ -200,7 +200,7 @@ def _rollout_objective(cfg: SearchConfig, floors_key, aggregate: Optional[str]) 
 
 def floor_set_per_run(cfg: SearchConfig, frictions=(), youngs_moduli=()) -> FloorParams:
     """(R, 1) FloorParams: run r on the r-th of these floors (a sweep's one floor per run)."""
-    from snake_mjx.floor import floor_set
+    from snake_mjx.physics.floor import floor_set
 
     return jax.tree.map(lambda x: x[:, None], floor_set(cfg.floor, cfg.robot, youngs_moduli, frictions))
 

@@ -22,7 +22,7 @@ def _pyplot():
 def convergence(histories: dict[str, np.ndarray], path: str | Path, title: str = "") -> None:
     """f over generations (best solid, mean dashed) of each run; histories: name -> (G, k) rows
     in `engine.HISTORY_FIELDS` order. Log axis: f spans orders of magnitude early on."""
-    from snake_mjx.engine import HISTORY_FIELDS
+    from snake_mjx.optim.engine import HISTORY_FIELDS
 
     col = {k: i for i, k in enumerate(HISTORY_FIELDS)}
     plt = _pyplot()
@@ -83,7 +83,7 @@ def top_view(link_pos: np.ndarray, dt: float, path: str | Path, title: str = "",
 def sweep(rows: list[dict], out: str | Path, params: bool = False) -> None:
     """sweep_fVP.png: f, V, P against E (log axis), one line per friction, the hard floor as a
     dashed level; with `params`, sweep_params.png: each best parameter against E."""
-    from snake_mjx.cpg import PARAM_NAMES
+    from snake_mjx.control.cpg import PARAM_NAMES
 
     plt = _pyplot()
     out = Path(out)

@@ -17,11 +17,11 @@ import jax.numpy as jnp
 import numpy as np
 from mujoco import mjx
 
-from snake_mjx import arrow, newton
+from snake_mjx.solver import arrow, newton
 from snake_mjx.config import ModelConfig
-from snake_mjx.floor import FloorParams, Pool, PoolState, apply_floor_params, floor_params
-from snake_mjx.model import Layout, build_model
-from snake_mjx.sensors import link_contact_force, tactile
+from snake_mjx.physics.floor import FloorParams, Pool, PoolState, apply_floor_params, floor_params
+from snake_mjx.physics.model import Layout, build_model
+from snake_mjx.physics.sensors import link_contact_force, tactile
 
 
 class SimState(NamedTuple):

@@ -1,0 +1,1 @@
+"""Pictures of results: matplotlib plots (`plots`) and MuJoCo-rendered videos (`video`)."""
