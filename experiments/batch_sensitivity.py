@@ -25,7 +25,7 @@ from snake_mjx.control.params import load_params
 from snake_mjx.rollout.loop import Rollout
 from snake_mjx.physics.sim import Simulator
 
-PAPER_SOFT = Path(__file__).parent / "params" / "table1_soft.json"
+PAPER_SOFT = "table1_soft"
 
 
 def main(argv=None) -> None:

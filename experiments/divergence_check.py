@@ -19,7 +19,7 @@ os.environ.setdefault("XLA_FLAGS", "--xla_cpu_use_fusion_emitters=false")
 import jax  # noqa: E402
 import numpy as np  # noqa: E402
 
-from snake_mjx import bench  # noqa: E402
+from snake_mjx.perf import levers, throughput  # noqa: E402
 from snake_mjx.config import ObjectiveConfig  # noqa: E402
 from snake_mjx.rollout.loop import Rollout  # noqa: E402
 from snake_mjx.physics.sim import Simulator  # noqa: E402
@@ -35,8 +35,8 @@ def main():
     p.add_argument("--duration", type=float, default=30.0)
     p.add_argument("--out", required=True)
     a = p.parse_args()
-    params, keys = bench.random_genomes(a.population)
-    cfg = bench._model_config("soft", "Newton", max_contact_points=256, newton_hessian="arrow",
+    params, keys = throughput.random_genomes(a.population)
+    cfg = levers.model_config("soft", "Newton", max_contact_points=256, newton_hessian="arrow",
                               line_search=a.line_search, timestep=a.timestep)
     ro = Rollout(Simulator(cfg), objective=ObjectiveConfig(duration=a.duration))
     run = jax.jit(lambda p, k: ro.population(p, k))

@@ -203,7 +203,7 @@ def fig12_13(traces: Path, path: Path, panels=FIG12_13_PANELS, what: str = "") -
 
 def table1(results: Path) -> str:
     """The paper's Table 1 beside the best (smallest f over seeds) of each of our searches."""
-    paper = {f: json.loads((ROOT / "experiments" / "params" / f"table1_{f}.json").read_text())
+    paper = {f: json.loads((ROOT / "snake_mjx" / "control" / "data" / f"table1_{f}.json").read_text())
              for f in ("soft", "hard")}
     ours = {}
     for name, _ in SEARCHES:

@@ -30,10 +30,10 @@ from mujoco import mjx
 from snake_mjx.solver import newton
 from snake_mjx.config import FloorConfig, ModelConfig, ObjectiveConfig, SearchConfig, SimConfig
 from snake_mjx.control.params import load_params
-from snake_mjx.render import rollout_frames
+from snake_mjx.viz.video import rollout_frames
 from snake_mjx.physics.sim import Simulator
 
-PARAMS = "experiments/params/table1_hard.json"
+PARAMS = "table1_hard"
 STEPS = 500
 AT = (1, 10, 100, 500)
 HESSIANS = ("dense", "arrow")

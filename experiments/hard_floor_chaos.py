@@ -32,7 +32,7 @@ from snake_mjx.physics.reference import cpg_rollout_c, planar_path_length, plana
 from snake_mjx.rollout.loop import Rollout
 from snake_mjx.physics.sim import Simulator
 
-PARAMS = "experiments/params/table1_hard.json"
+PARAMS = "table1_hard"
 SOLVERS = {"package": dict(iterations=4, ls_iterations=6, tolerance=1e-10),
            "converged": dict(iterations=50, ls_iterations=30, tolerance=1e-14)}
 TIMES = (0.1, 0.25, 0.5, 1.0, 1.5, 2.0)  # s after the settling

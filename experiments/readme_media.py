@@ -27,7 +27,7 @@ def main(argv=None) -> int:
     a = p.parse_args(argv)
     with tempfile.TemporaryDirectory() as tmp:
         video = Path(tmp) / "gait.mp4"
-        code = render(["--params", str(ROOT / "experiments/params/table1_soft.json"), "--floor", "soft",
+        code = render(["--params", "table1_soft", "--floor", "soft",
                        "--duration", str(a.duration), "--out", str(video), "--plot", "--fps", "10"])
         if code:
             return code

@@ -19,7 +19,8 @@ import jax
 from mujoco import mjx
 from mujoco.mjx._src import constraint, passive, smooth, support
 
-from snake_mjx.bench import _model_config, in_contact_state
+from snake_mjx.perf.levers import model_config as _model_config
+from snake_mjx.perf.throughput import in_contact_state
 from snake_mjx.physics.sim import Simulator
 
 

@@ -14,10 +14,10 @@
 set -uo pipefail
 stage=$1; limit=${2:-0}; shift $(( $# >= 2 ? 2 : 1 ))
 E=1e3:1e5:8
-floors=$(python3 -c "from snake_mjx.sweep import parse_moduli; print(','.join(repr(float(e)) for e in parse_moduli('$E')))")
+floors=$(python3 -c "from snake_mjx.optim.sweep import parse_moduli; print(','.join(repr(float(e)) for e in parse_moduli('$E')))")
 cfg=experiments/configs/sweep.toml
 best() {  # the best.json with the smallest f of a search folder (snake_mjx.search.best_file)
-  python3 -c "import sys; from snake_mjx.search import best_file; print(best_file(sys.argv[1]))" "$1"
+  python3 -c "import sys; from snake_mjx.optim.search import best_file; print(best_file(sys.argv[1]))" "$1"
 }
 limited() { if [ "$limit" -gt 0 ]; then timeout --foreground -k 60 -s TERM "$limit" "$@"; else "$@"; fi; }
 keep() {  # small result files of a run folder -> experiments/results/<name>

@@ -24,7 +24,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from snake_mjx.optim import engine
-from snake_mjx import search
+from snake_mjx import cli, search
 from snake_mjx.physics.floor import floor_set
 
 ULP = 2.0 ** -23  # float32's relative spacing at 1
@@ -42,7 +42,7 @@ def main(argv=None) -> None:
     a = p.parse_args(argv)
     flags = ["--floor", a.floor, "--population", str(a.population), "--duration", str(a.duration),
              "--seed", str(a.seed), "--out", "/nonexistent"] + (["--no-feedback"] if a.no_feedback else [])
-    cfg = search.resolve(search.parser().parse_args(flags), check=False)
+    cfg = cli.resolve(search.parser().parse_args(flags), check=False)
     seeds = [cfg.run.seed]
     state = engine.init(seeds, cfg.ga)
     params, keys = (x[0] for x in engine.generation_inputs(state, cfg.ga, engine.eval_keys(seeds)))

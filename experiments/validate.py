@@ -32,7 +32,6 @@ from snake_mjx.config.files import load
 from snake_mjx.control.params import load_params, params_to_dict, with_internal
 
 RESULTS = Path(__file__).resolve().parent / "results"
-PAPER = Path(__file__).resolve().parent / "params"
 
 
 def repo_path(path: Path) -> str:
@@ -43,7 +42,7 @@ def repo_path(path: Path) -> str:
 
 def best_of(folder: Path) -> tuple[np.ndarray, dict]:
     """Parameters with the smallest f over a search's runs, and their best.json record."""
-    from snake_mjx.search import best_file
+    from snake_mjx.optim.search import best_file
 
     path = best_file(folder)
     return load_params(path), json.loads(path.read_text())
@@ -85,8 +84,8 @@ def main(argv=None) -> int:
             "hard": load(a.hard / "config.toml")}
     alpha, alpha_rec = best_of(a.soft)
     beta, beta_rec = best_of(a.hard)
-    sets = {"alpha": alpha, "beta": beta, "paper alpha": load_params(PAPER / "table1_soft.json"),
-            "paper beta": load_params(PAPER / "table1_hard.json"),
+    sets = {"alpha": alpha, "beta": beta, "paper alpha": load_params("table1_soft"),
+            "paper beta": load_params("table1_hard"),
             "before search": initial_individual(cfgs["soft" if "soft" in floors else "hard"])}
     conditions = [(name, fb) for name in sets for fb in (True, False) if fb or name != "before search"]
     label = lambda name, fb: name if fb else name.replace("alpha", "alpha'").replace("beta", "beta'")  # noqa: E731

@@ -5,7 +5,7 @@ initial CPG state, as the paper's five validation runs per condition; prints one
 and the mean and standard deviation, and writes them as JSON with `--out`. Progress (simulated
 time reached, elapsed, what is left) goes to stderr every `--progress-every` s of simulated time.
 
-    python -m snake_mjx.evaluate --floor soft --params experiments/params/table1_soft.json
+    python -m snake_mjx.evaluate --floor soft --params table1_soft
 
 `--set section.key=value` changes the model ([robot], [servo], [floor], [sim] of a search config,
 e.g. `--set sim.timestep=0.004 --set sim.iterations=2`): to score a gait under the model a search
@@ -16,94 +16,37 @@ from __future__ import annotations
 
 import snake_mjx  # noqa: F401  (XLA flags before jax)
 
-import argparse
 import json
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
 
+from snake_mjx import cli
+from snake_mjx.config import GAConfig
 from snake_mjx.config.files import ConfigError, parse_assignments
-from snake_mjx.control.params import ParamsError, load_params, params_to_dict
-
-FIELDS = ("f", "V", "P", "displacement", "W")
-MODEL_SECTIONS = ("robot", "servo", "floor", "sim")  # what --set may change
+from snake_mjx.control.params import PAPER_SETS, ParamsError, load_params
+from snake_mjx.rollout.evaluate import evaluate, model_config
 
 
-def model_config(floor: str, overrides: dict | None = None):
-    """The ModelConfig of `floor` (the package defaults) with `overrides` ({section: {key: value}},
-    model sections only; the floor's kind is `floor`) applied and checked as a config file's are."""
-    from snake_mjx.config import FloorConfig, ModelConfig, SearchConfig
-    from snake_mjx.config.files import apply
+def range_warnings(params: np.ndarray) -> list[str]:
+    """One line per parameter outside the range the search explores (Sec. 4.2's W in [0, 2],
+    F in [-0.2, 0.2]; `ga.internal_low`/`internal_high` for the internal ones): such a set still
+    runs, but no search could have found it."""
+    from snake_mjx.control.cpg import INTERNAL_NAMES, PARAM_NAMES
+    from snake_mjx.optim.ga import gene_bounds
 
-    overrides = overrides or {}
-    other = sorted(set(overrides) - set(MODEL_SECTIONS))
-    if other:
-        raise ConfigError(f"--set changes the model only ({', '.join(MODEL_SECTIONS)}), not [{other[0]}]")
-    if "kind" in overrides.get("floor", {}):
-        raise ConfigError("the floor's kind is --floor's, not floor.kind")
-    cfg = apply(SearchConfig(floor=FloorConfig(kind=floor)), overrides)
-    return ModelConfig(robot=cfg.robot, servo=cfg.servo, floor=cfg.floor, sim=cfg.sim)
-
-
-def evaluate(floor: str, params: np.ndarray, *, runs: int = 5, seed: int = 0, duration: float = 30.0,
-             feedback: bool = True, progress_every: float = 1.0, log=None,
-             model_overrides: dict | None = None) -> dict:
-    """f, V, P, |d|, W of `runs` rollouts of `params` (one batch), with `log(line)` told the
-    simulated time reached every `progress_every` s of it (segments of one device call each), on
-    the floor's default model changed by `model_overrides` (`model_config`)."""
-    import jax
-    import jax.numpy as jnp
-
-    from snake_mjx.config import ObjectiveConfig
-    from snake_mjx.rollout.loop import Rollout
-    from snake_mjx.physics.sim import Simulator
-
-    sim = Simulator(model_config(floor, model_overrides))
-    ro = Rollout(sim, objective=ObjectiveConfig(duration=duration))
-    keys = jax.random.split(jax.random.PRNGKey(seed), runs)
-    batch = jnp.broadcast_to(jnp.asarray(params), (runs, params.size))
-    t0 = time.perf_counter()
-
-    first: list[tuple[int, float]] = []  # (steps, time) when the first segment (with its compiles) ended
-
-    def on_segment(done: int, total: int) -> None:
-        if log is None:
-            return
-        spent = time.perf_counter() - t0
-        line = f"t = {done * ro.dt:7.2f} / {total * ro.dt:g} s simulated, {spent:7.1f} s elapsed"
-        if not first:
-            first.append((done, spent))
-            line += " (compiles included)"
-        elif done > first[0][0]:  # the rate of the segments after the first, which compile nothing new
-            rate = (spent - first[0][1]) / (done - first[0][0])
-            line += f", ~{rate * (total - done):.0f} s left"
-        log(line)
-
-    if log is not None:  # the progress lines count the settling before t = 0 too
-        log(f"{runs} runs: {ro.n_settle * ro.dt:g} s of settling, then T = {duration:g} s")
-    segment_steps = max(1, int(round(progress_every / ro.dt)))
-    score = ro.population_in_segments(batch, keys, feedback=feedback, segment_steps=segment_steps,
-                                      on_segment=on_segment)
-    score = jax.device_get(score)
-    seconds = time.perf_counter() - t0
-    rows = [{k: float(getattr(score, k)[i]) for k in FIELDS} | {"diverged": bool(score.diverged[i])}
-            for i in range(runs)]
-    ok = [r for r in rows if not r["diverged"]]
-    mean = {k: float(np.mean([r[k] for r in ok])) if ok else None for k in FIELDS}
-    std = {k: float(np.std([r[k] for r in ok])) if ok else None for k in FIELDS}
-    return {"floor": floor, "feedback": feedback, "duration": duration, "seed": seed,
-            "params": params_to_dict(params), "model_overrides": model_overrides or {},
-            "runs": rows, "mean": mean, "std": std,
-            "device": str(jax.devices()[0]), "seconds": seconds}
+    low, high = gene_bounds(GAConfig(internal_genes=params.size > len(PARAM_NAMES)))
+    names = PARAM_NAMES + INTERNAL_NAMES
+    return [f"{names[i]} = {params[i]:g} is outside the search's range [{low[i]:g}, {high[i]:g}]"
+            for i in range(params.size) if not low[i] <= params[i] <= high[i]]
 
 
 def main(argv=None) -> int:
-    p = argparse.ArgumentParser(prog="python -m snake_mjx.evaluate", description=__doc__,
-                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = cli.parser("python -m snake_mjx.evaluate", __doc__)
     p.add_argument("--floor", choices=("soft", "hard"), required=True)
-    p.add_argument("--params", required=True, help="JSON file with the 10 keys of Table 1")
+    p.add_argument("--params", required=True, help="JSON file with the 10 keys of Table 1 (or a search's best.json), or a set shipped "
+                        "with the package: " + ", ".join(PAPER_SETS))
     p.add_argument("--no-feedback", action="store_true", help="cut the tactile feedback (alpha', beta')")
     p.add_argument("--duration", type=float, default=30.0, help="T in seconds (default 30, Sec. 5.1)")
     p.add_argument("--runs", type=int, default=5, help="runs with perturbed initial CPG states (default 5)")
@@ -126,8 +69,9 @@ def main(argv=None) -> int:
         overrides = parse_assignments(a.set)
         model_config(a.floor, overrides)  # bad values fail here, before anything compiles
     except (ParamsError, ConfigError) as e:
-        print(f"error: {e}", file=sys.stderr)
-        return 2
+        return cli.fail(str(e))
+    for line in range_warnings(params):
+        print(f"warning: {line}", file=sys.stderr)
     res = evaluate(a.floor, params, runs=a.runs, seed=a.seed, duration=a.duration,
                    feedback=not a.no_feedback, progress_every=a.progress_every,
                    log=lambda line: print(line, file=sys.stderr, flush=True),

@@ -1,10 +1,10 @@
-"""bench.TimingGate: benchmark processes sharing one GPU compile side by side but never time at
+"""perf.gate.TimingGate: benchmark processes sharing one GPU compile side by side but never time at
 once (docs/benchmarks.md, session 9). No jax work: processes sleep inside their timed regions."""
 
 import multiprocessing as mp
 import time
 
-from snake_mjx.bench import TimingGate
+from snake_mjx.perf.gate import TimingGate
 
 
 def _worker(spec: str, compile_s: float, queue) -> None:

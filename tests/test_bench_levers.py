@@ -1,4 +1,4 @@
-"""bench.LEVERS: the one table of levers that serves bench's flags, a row's ModelConfig and its
+"""perf_levers.LEVERS: the one table of levers that serves bench's flags, a row's ModelConfig and its
 JSON. No jax work: configs only."""
 
 import dataclasses
@@ -6,12 +6,13 @@ import dataclasses
 import pytest
 
 from snake_mjx import bench
+from snake_mjx.perf import levers as perf_levers
 from snake_mjx.config import ModelConfig
 
 
 def test_every_lever_is_a_field_of_its_config_section():
     cfg = ModelConfig()
-    for name, section, kind, _ in bench.LEVERS:
+    for name, section, kind, _ in perf_levers.LEVERS:
         fields = {f.name for f in dataclasses.fields(getattr(cfg, section))}
         assert name in fields, f"{name} is not a field of ModelConfig.{section}"
         assert isinstance(getattr(getattr(cfg, section), name), kind)
@@ -20,23 +21,23 @@ def test_every_lever_is_a_field_of_its_config_section():
 def test_flags_reach_the_config_and_the_json_and_zero_keeps_the_default():
     levers = {"solver_loop": "unrolled", "timestep": 0.004, "slots_per_link": 24,
               "max_contact_points": 256, "iterations": 0, "cone": ""}
-    soft = bench._model_config("soft", "Newton", **levers)
+    soft = perf_levers.model_config("soft", "Newton", **levers)
     default = ModelConfig()
     assert soft.sim.solver_loop == "unrolled" and soft.sim.timestep == 0.004
     assert soft.sim.max_contact_points == 256 and soft.floor.slots_per_link == 24
     assert soft.sim.iterations == default.sim.iterations and soft.sim.cone == default.sim.cone
-    row = bench._levers(soft)
-    assert {name for name, *_ in bench.LEVERS} | {"solver"} == set(row)
+    row = perf_levers.levers_of(soft)
+    assert {name for name, *_ in perf_levers.LEVERS} | {"solver"} == set(row)
     assert row["solver_loop"] == "unrolled" and row["slots_per_link"] == 24
     assert row["iterations"] == default.sim.iterations  # the value it ran with, not the flag's 0
     # the hard floor has no block slots: the lever is ignored there and recorded as 0
-    hard = bench._model_config("hard", "Newton", **levers)
-    assert hard.floor.kind == "hard" and bench._levers(hard)["slots_per_link"] == 0
+    hard = perf_levers.model_config("hard", "Newton", **levers)
+    assert hard.floor.kind == "hard" and perf_levers.levers_of(hard)["slots_per_link"] == 0
 
 
 def test_an_unknown_lever_is_an_error_not_a_silent_default():
     with pytest.raises(TypeError, match="solver_loops"):
-        bench._model_config("soft", "Newton", solver_loops="unrolled")
+        perf_levers.model_config("soft", "Newton", solver_loops="unrolled")
 
 
 def test_no_mjx_times_the_c_pool_alone(tmp_path):

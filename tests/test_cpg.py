@@ -1,6 +1,5 @@
 """Issue 3, show 1: the Matsuoka oscillator and network (Eq. 9) behave as the theory says."""
 
-from pathlib import Path
 
 import jax
 import jax.numpy as jnp
@@ -13,12 +12,11 @@ from snake_mjx.config import CPGConfig, RobotConfig
 
 CFG = CPGConfig()
 DT = 0.002
-PARAMS = Path(__file__).resolve().parents[1] / "experiments" / "params"
 
 
 def load_params(name):
     """The paper's Table 1 parameter set for `name` ("soft" or "hard"), Eq. 3 order."""
-    return params.load_params(PARAMS / f"table1_{name}.json")
+    return params.load_params(f"table1_{name}")
 
 
 def period_and_amplitude(t, y):

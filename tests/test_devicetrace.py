@@ -106,10 +106,10 @@ def test_bench_trace_finds_every_stage_of_the_hard_step(tmp_path):
     """`bench --trace` on the hard floor's step (the arrow step since session 42, its diagonal the
     servo references): each of its stages (the block pool aside, which the hard floor lacks) and
     each part of the arrow solve runs kernels under its scope, and they are most of the step's."""
-    from snake_mjx import bench
+    from snake_mjx.perf import profile
     from snake_mjx.solver import newton
 
-    result = bench.bench_trace("hard", 2, 3, str(tmp_path), "Newton", in_contact=False)  # one compile
+    result = profile.bench_trace("hard", 2, 3, str(tmp_path), "Newton", in_contact=False)  # one compile
     stages = {s["stage"]: s for s in result["stages"]}
     # the seven stages of `_profile_stages`, the arrow solve's parts, the unattributed rest
     assert len(stages) == 7 + len(newton.SOLVER_PARTS) + 1

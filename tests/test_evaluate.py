@@ -7,10 +7,11 @@ from pathlib import Path
 
 import pytest
 
+from snake_mjx.control.params import paper_set_path
 from snake_mjx.evaluate import main
 
 ROOT = Path(__file__).resolve().parents[1]
-HARD = ROOT / "experiments" / "params" / "table1_hard.json"
+HARD = paper_set_path("table1_hard")
 
 
 def test_evaluate_cli_writes_runs(tmp_path, capsys):
@@ -49,7 +50,7 @@ def test_evaluate_rejects_bad_parameter_files(tmp_path):
 
 def test_a_search_best_json_is_a_parameter_file():
     from snake_mjx.control.params import RECORD_KEYS, load_params, params_from_dict
-    from snake_mjx.search import best_record
+    from snake_mjx.optim.search import best_record
 
     rec = best_record(load_params(HARD), 812.5, 0.2, 300.0, 7, seed=0, floor="hard")
     assert set(rec) - set(json.loads(HARD.read_text())) == RECORD_KEYS  # what the loader ignores
@@ -72,7 +73,7 @@ def test_parameter_files_with_internal_parameters():
 
 
 def test_evaluate_set_changes_the_model_and_rejects_what_is_not_the_model(capsys):
-    from snake_mjx.evaluate import model_config
+    from snake_mjx.rollout.evaluate import model_config
     from snake_mjx.physics.sim import Simulator
 
     cfg = model_config("hard", {"sim": {"timestep": 0.004, "iterations": 2}})

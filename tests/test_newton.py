@@ -15,7 +15,7 @@ from mujoco.mjx._src import solver as mjx_solver
 from mujoco.mjx._src import support
 
 from snake_mjx.solver import arrow, linesearch, newton, smooth
-from snake_mjx import bench
+from snake_mjx.perf import profile
 from snake_mjx.config import ModelConfig, RobotConfig, SimConfig
 from snake_mjx.physics.sim import Simulator, SimState
 
@@ -175,7 +175,7 @@ def test_arrow_constraint_rows_equal_mjx(pressed, condim):
 def _profile_step(sim, m, d):
     """`bench --profile`'s stages after the pool's (the pool is placed already), composed."""
     state, rows = SimState(d, None), None
-    for _, stage in bench._profile_stages(sim, m)[1:]:
+    for _, stage in profile.profile_stages(sim, m)[1:]:
         m, state, rows = stage(m, state, rows)
     return state.data
 

@@ -12,9 +12,9 @@ import pytest
 
 from snake_mjx.config import ObjectiveConfig, SearchConfig, SimConfig
 from snake_mjx.control.params import load_params
-from snake_mjx.render import render_video, rollout_frames, write_plots
+from snake_mjx.viz.video import render_video, rollout_frames, write_plots
 
-PARAMS = "experiments/params/table1_hard.json"
+PARAMS = "table1_hard"
 FPS = 10
 
 

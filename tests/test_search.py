@@ -25,7 +25,8 @@ import pytest
 from snake_mjx.optim import engine
 from snake_mjx.config import GAConfig, RunConfig, SearchConfig
 from snake_mjx.config.files import ConfigError, dumps, loads
-from snake_mjx.search import Search, main
+from snake_mjx.optim.search import Search
+from snake_mjx.search import main
 
 TARGET = jnp.array([1.2, 0.4, 0.8, 1.6, 0.1, 1.9, 0.05, -0.1, 0.15, -0.05])
 
@@ -44,7 +45,7 @@ def cfg_of(generations=6, population=16, runs=1, every=2) -> SearchConfig:
 
 
 def run(cfg, out, objective=quadratic, **kw) -> int:
-    return Search(cfg, out, objective=objective, plot=False, log=lambda m: None, **kw).run()
+    return Search(cfg, out, objective=objective, log=lambda m: None, **kw).run()
 
 
 def files(out: Path, names=("history.csv", "best.json")) -> dict:
@@ -125,7 +126,7 @@ def test_sigterm_mid_generation_checkpoints_and_resumes_exactly(tmp_path):
             timers.append(threading.Timer(0.1, os.kill, (os.getpid(), signal.SIGTERM)))
             timers[0].start()
 
-    code = Search(cfg, cut, objective=slow_quadratic, plot=False, log=log).run()
+    code = Search(cfg, cut, objective=slow_quadratic, log=log).run()
     timers[0].join()
     assert code == 143
     done = len((cut / "history.csv").read_text().splitlines()) - 1
@@ -230,7 +231,7 @@ def test_first_log_line_names_the_solver_choices_that_run(tmp_path):
     dense = dataclasses.replace(hard, sim=SimConfig(newton_hessian="dense"))
     for k, (cfg, ending) in enumerate(((soft, arrow), (hard, arrow), (dense, "on cpu:0"))):
         messages = []
-        assert Search(cfg, tmp_path / str(k), objective=quadratic, plot=False, log=messages.append).run() == 0
+        assert Search(cfg, tmp_path / str(k), objective=quadratic, log=messages.append).run() == 0
         assert messages[0].startswith(f"search: 1 run(s) x 16 individuals on the {cfg.floor.kind} floor")
         assert messages[0].endswith(ending), messages[0]
 
@@ -244,7 +245,7 @@ def test_corrupt_checkpoint_falls_back_to_the_previous(tmp_path):
             p.write_bytes(b"\0garbage")  # truncated/corrupt
     messages = []
     cfg6 = cfg_of(generations=6, every=2)
-    assert Search(cfg6, tmp_path, objective=quadratic, plot=False, log=messages.append).run() == 0
+    assert Search(cfg6, tmp_path, objective=quadratic, log=messages.append).run() == 0
     assert any("checkpoint" in m and "unreadable" in m for m in messages), messages
     assert any("resuming" in m and "generation 2" in m for m in messages), messages
     straight = tmp_path.parent / (tmp_path.name + "_straight")

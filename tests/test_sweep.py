@@ -13,18 +13,19 @@ import numpy as np
 import pytest
 
 from snake_mjx.optim import engine
-from snake_mjx import sweep
+from snake_mjx.optim import sweep
 from snake_mjx.config import FloorConfig, GAConfig, ModelConfig, ObjectiveConfig, RunConfig, SearchConfig
 from snake_mjx.control.params import load_params
 from snake_mjx.rollout.loop import Rollout
 from snake_mjx.physics.sim import Simulator
-from snake_mjx.sweep import (Floor, SweepEvaluator, floor_params_of, group_cfg, main, parse_moduli,
-                             per_floor_params)
+from snake_mjx.optim.sweep import (Floor, SweepEvaluator, floor_params_of, group_cfg, parse_moduli,
+                                   per_floor_params)
+from snake_mjx.sweep import main
 from conftest import SHORT_ROBOT
 
 SHORT = ObjectiveConfig(duration=0.1, settle_time=0.2)
 SOFT_SHORT = ObjectiveConfig(duration=0.06, settle_time=0.1)  # 80 soft steps: CI time
-TABLE1_SOFT = "experiments/params/table1_soft.json"
+TABLE1_SOFT = "table1_soft"
 # What these tests check is where each floor's numbers go and how the sweep is batched, the same
 # code at any robot length: conftest's SHORT_ROBOT (this file took 532 s of a fresh-clone CI
 # worker with the 15-link robot, 234 s alone with 6 links). The floor's own fidelity is

@@ -45,7 +45,22 @@ def params_from_dict(d: dict) -> np.ndarray:
     return vec
 
 
+# The paper's Table 1 sets, shipped with the package: a name here is accepted wherever a
+# parameter file is (`load_params("table1_soft")`).
+PAPER_SETS = ("table1_soft", "table1_hard")
+
+
+def paper_set_path(name: str) -> Path:
+    """The file of one of `PAPER_SETS` inside the installed package."""
+    if name not in PAPER_SETS:
+        raise ParamsError(f"no parameter set named {name!r}; shipped sets: {', '.join(PAPER_SETS)}")
+    return Path(__file__).with_name("data") / f"{name}.json"
+
+
 def load_params(path: str | Path) -> np.ndarray:
+    """The parameter vector of a JSON file (`params_from_dict`), or of a shipped set by name."""
+    if str(path) in PAPER_SETS:
+        path = paper_set_path(str(path))
     try:
         d = json.loads(Path(path).read_text())
     except FileNotFoundError:
