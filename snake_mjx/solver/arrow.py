@@ -6,12 +6,13 @@ Why: every block slot's slide dof hangs from the world, and so does every servo 
 hinge; every constraint row (a link-block or link-ground contact, a servo's row, a joint limit)
 touches at most one of these "block" dofs (`Simulator.arrow` passes both), so efc_J (nefc x nv:
 1052 x 574 per member at cap 256) is in fact its robot columns (20) plus one entry per row.
-MJX's `make_constraint` builds the dense matrix from an (nv, 3) Jacobian pair per contact body
-(4.6 ms of a CPU step at batch 4, cap 256), and the Newton solve then reads it twice per
-iteration. `constraint_rows` builds the same rows in the compact form (`RowBlocks`: the contact
-Jacobians over the robot's dofs and the block's one, as MJX 3.17.0's `_efc_contact_pyramidal`
-takes them over all nv), `ArrowJacobian` multiplies by them, and `snake_mjx.solver.newton` solves the
-arrow-shaped Hessian with them. The rows are MJX's to float round-off (tests/test_newton.py).
+MJX's `make_constraint` builds the dense matrix from an (nv, 3) Jacobian pair per contact body,
+and the Newton solve then reads it twice per iteration (docs/design.md, "Constraint rows without
+the dense Jacobian"). `constraint_rows` builds the same rows in the compact form (`RowBlocks`:
+the contact Jacobians over the robot's dofs and the block's one, as MJX 3.17.0's
+`_efc_contact_pyramidal` takes them over all nv), `ArrowJacobian` multiplies by them, and
+`snake_mjx.solver.newton` solves the arrow-shaped Hessian with them. The rows are MJX's to float
+round-off (tests/test_newton.py).
 
 This reaches into MJX's private constraint module (`mujoco.mjx._src.constraint`: `_Efc`, `_kbi`
 and the row builders of every row type but pyramidal contacts), which is why mujoco and

@@ -4,8 +4,8 @@ program per batch member.
 
 Why: `jax.scipy.linalg.cho_factor` / `cho_solve` run as separate library calls on the GPU (a
 batched Cholesky and two batched triangular solves, with the copies and checks around them),
-once per Newton iteration; the direction is the soft step's costliest stage on an H200 (0.79 ms
-of 3.49 in 112 kernels, session 22, docs/benchmarks.md). Here the matrix is padded to a power of
+once per Newton iteration, and the direction is the costliest part of the soft step's solver on
+the GPU (docs/design.md, "The fused Schur solve"). Here the matrix is padded to a power of
 two (Triton's tiles), held in one program's registers, and factorised right-looking, column by
 column, with the forward substitution folded into the same loop (each column of L is used as
 soon as it is known) and the back substitution after it. The loops are unrolled in Python over

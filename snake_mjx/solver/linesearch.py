@@ -12,8 +12,8 @@ breakpoint at which f' >= 0; f' is linear before it, so its zero is closed-form 
 
 MJX 3.17.0's `_linesearch` instead runs up to `ls_iterations` (6) zoom steps, each of three
 evaluations of f and its derivatives over every row plus the bracket's bookkeeping, inside a
-`lax.scan` of `lax.cond`: on the CPU that is 891 of the soft step's 2,802 thunks (the Newton
-solve's 1,185; docs/benchmarks.md, session 20), and on the GPU each is its own small kernel. Here
+`lax.scan` of `lax.cond`: on the CPU most of the Newton solve's thunks (docs/design.md, "The
+exact line search"), and on the GPU each is its own small kernel. Here
 a line search is a fixed, loop-free handful: the products J p and M p, one sort of the rows'
 breakpoints, two cumulative sums, and three evaluations of f (at 0, at the closed-form minimiser
 and after one Newton correction of it, which takes out the cumulative sums' float round-off).

@@ -1,16 +1,16 @@
-"""MJX's Newton constraint solver with the arrow-shaped Hessian (both floors since session 42)
-solved by its Schur complement instead of a dense Cholesky factorisation of all nv dofs.
+"""MJX's Newton constraint solver with the arrow-shaped Hessian (on both floors) solved by its
+Schur complement instead of a dense Cholesky factorisation of all nv dofs.
 
 Why: on the soft floor nv = 574 (the robot's 20 dofs, its 14 servo references, and one slide dof
 per block slot), and MJX's Newton step forms H = M + J^T D J (nv x nv) and factorises it every
-iteration; that is 93% of a CPU step (docs/benchmarks.md, the profile). But H has a fixed sparsity
-that MJX cannot see: a block's slide dof hangs from the world, and so does each servo reference's
-hinge, so M has no entries between them and the robot or each other; and every constraint row (a
-link-block contact, a ground contact, a servo's row, a joint limit) touches at most one of them
-(a contact its block, a servo's row its reference), so J^T D J has none either. With the blocks
-and the references as the "block" dofs (`Simulator.arrow`; the references joined them in session
-42, taking the dense part from 34 to 20 dofs and the 256-individual dt 8 ms generation on an H100
-from 14.0 to 10.2 s, docs/benchmarks.md) H is then
+iteration, which with MJX's own solve is most of a soft CPU step (docs/design.md). But H has a
+fixed sparsity that MJX cannot see: a block's slide dof hangs from the world, and so does each
+servo reference's hinge, so M has no entries between them and the robot or each other; and every
+constraint row (a link-block contact, a ground contact, a servo's row, a joint limit) touches at
+most one of them (a contact its block, a servo's row its reference), so J^T D J has none either.
+With the blocks and the references as the "block" dofs (`Simulator.arrow`; with the references
+among them the dense part is the robot's own 20 dofs, not 34: docs/design.md, "The arrow split")
+H is then
 
     H = [[A, B], [B^T, diag(c)]]   (robot dofs first, A: nr x nr, c: nb block diagonal)
 
@@ -54,7 +54,7 @@ def arrow_hessian_solve(m: mjx.Model, d: mjx.Data, active: jax.Array, grad: jax.
     """H^-1 grad for H = M + J^T diag(D * active) J, through the Schur complement (module doc).
     The block columns of J enter as one entry per row (`RowBlocks`): B and diag(c) are segment
     sums over the rows, O(nefc * nr), not the (nr x nefc) @ (nefc x nb) product of the dense
-    block columns (19 M multiply-adds a call at cap 256). `schur_solve` (SimConfig.schur_solve):
+    block columns (nr * nefc * nb multiply-adds a call). `schur_solve` (SimConfig.schur_solve):
     the Schur system by `cho_factor` / `cho_solve`, or by `cholesky_kernel.spd_solve`'s one
     fused kernel."""
     r, b = arrow.robot_dof, arrow.block_dof

@@ -1,4 +1,4 @@
-"""The smooth (constraint-free) part of the soft floor's step: `mjx.forward` up to the
+"""The smooth (constraint-free) part of the arrow step: `mjx.forward` up to the
 constraint solve, as MJX 3.17.0 does it, except for how three things are computed (and the
 constraint rows, which `snake_mjx.solver.arrow` builds in the arrow split). The values are MJX's to
 float round-off (tests/test_newton.py, tests/test_treepass.py).
@@ -9,20 +9,18 @@ float round-off (tests/test_newton.py, tests/test_treepass.py).
   `snake_mjx.solver.treepass` (pointer jumping for the poses, 0/1 products for the sums).
 - The applied forces: `mjx.fwd_acceleration` turns the bodies' applied forces (`xfrc_applied`)
   into generalised forces by building an (nv, 3) Jacobian pair per body, each behind its own tree
-  scan (on the soft floor 570 bodies x 574 dofs, 6.2 ms of a CPU step in session 11), for a force
-  that is zero outside tests; `xfrc_qfrc` sums it over the subtrees once.
+  scan (on the soft floor 570 bodies x 574 dofs), for a force that is zero outside tests;
+  `xfrc_qfrc` sums it over the subtrees once.
 - qacc_smooth = M^-1 qfrc_smooth: MJX factorises M through the tree (`factor_m`, in
   `fwd_position`) and back-substitutes (`solve_m`), each a sequence of passes over the robot's
-  20 dof levels (on the CPU 167 and 189 thunks alone, batch 4); M is block diagonal in the arrow
-  split, so `arrow.solve_mass` does it with one dense 20 x 20 Cholesky, as the arrow Euler update
-  does. MJX's qLD is never formed.
+  20 dof levels; M is block diagonal in the arrow split, so `arrow.solve_mass` does it with one
+  dense 20 x 20 Cholesky, as the arrow Euler update does. MJX's qLD is never formed.
 
-Why: a GPU step is bound by its count of small kernels (docs/benchmarks.md, session 15: ~1,100
-of ~4 us at batch 256), and a pass per tree level costs a few kernels a level. On the CPU (batch
-4, cap 256, exact line search) these took the step from 2,019 to 1,300 thunks (session 21).
+Why: a batched GPU step is bound by its count of small kernels, and a pass per tree level costs
+a few kernels a level (docs/design.md, "Tree passes without a step per level", has the counts).
 
-Used by the arrow step (`snake_mjx.solver.newton.step`, both floors since session 42); MJX's own
-`mjx.step` (dense Newton, CG, elliptic cones) is untouched.
+Used by the arrow step (`snake_mjx.solver.newton.step`, on both floors); MJX's own `mjx.step`
+(dense Newton, CG, elliptic cones) is untouched.
 """
 
 from __future__ import annotations

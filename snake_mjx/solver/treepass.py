@@ -16,7 +16,7 @@ The bodies split in two. A leaf is a world child without children and with at mo
 (the floor's 540 blocks and the robot's 14 servo references): its subtree is itself and its
 only ancestor is the world. The rest (the world and the robot's links, 16 bodies) is the tree,
 whose sums are (nt x nt) and (nt x ndt) products; with leaves alone the products are empty.
-On the CPU (batch 4, cap 256) the step's thunks fall from 1,797 to 1,300 (session 21).
+What this saves a step is in docs/design.md ("Tree passes without a step per level").
 """
 from __future__ import annotations
 
