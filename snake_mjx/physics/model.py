@@ -6,8 +6,8 @@ Each link is a capsule from joint to joint, so the 15 links make one smooth 1.35
 
 Collisions come only from explicit `<pair>` lists (every geom has contype = conaffinity = 0):
 MJX's automatic pair search is O(nbody^2) in Python and its constraint Jacobian is dense, so
-the soft floor is a pool of block slots near the robot (see `floor.py`), each slot paired with
-one link. `Layout` records the indices that the JAX side needs.
+the soft floor is a pool of block slots near the robot (`snake_mjx.physics.floor`), each slot
+paired with one link. `Layout` records the indices that the JAX side needs.
 """
 
 from __future__ import annotations

@@ -1,9 +1,10 @@
 """The reference the near-robot floor is checked against: plain MuJoCo (C) on a static field.
 
-The same robot, servos and numerics as `model.py`, on a large rectangle of real blocks, one per
-world cell, with MuJoCo's own collision detection (robot geoms collide with blocks only). This is
-what the paper's simulator would do if it generated the whole floor; DESIGN.md asks every
-near-robot scheme to agree with it in sinkage, support force and a short rollout.
+The same robot, servos and numerics as `snake_mjx.physics.model`, on a large rectangle of real
+blocks, one per world cell, with MuJoCo's own collision detection (robot geoms collide with the
+blocks and the ground under them only). This is what the paper's simulator would do if it
+generated the whole floor; the near-robot pool must agree with it in sinkage, support force and a
+short rollout (tests/test_floor.py; docs/design.md, "Soft floor").
 """
 
 from __future__ import annotations
@@ -116,7 +117,8 @@ def servo_step_c(cfg: ModelConfig, layout: Layout, m: mujoco.MjModel, d: mujoco.
 
 def planar_path_length(com) -> float:
     """The length in the ground plane of a COM trace (T, 3): what every comparison with plain
-    MuJoCo measures the separation against (issue 2's and 3's "within 10% of its length")."""
+    MuJoCo measures the separation against ("within 10% of its length": tests/test_floor.py,
+    tests/test_rollout.py)."""
     return float(np.linalg.norm(np.diff(np.asarray(com)[:, :2], axis=0), axis=1).sum())
 
 
@@ -142,8 +144,9 @@ def run_targets_c(cfg: ModelConfig, targets, **extent):
 def cpg_rollout_c(cfg: ModelConfig, m: mujoco.MjModel, layout: Layout, params, key, cpg_cfg,
                   n_settle: int, n_steps: int, feedback: bool = True, on_step=None):
     """The rollout of `rollout.Rollout.single` in plain MuJoCo: same settle, sensors, CPG
-    equations (`cpg.py` run on numpy, float64), servo and power. Returns (com per step, applied
-    torque per step, com after settling); `on_step(d)`, if given, sees the data after each step."""
+    equations (`snake_mjx.control.cpg` run on numpy, float64), servo and power. Returns (com per
+    step, applied torque per step, com after settling); `on_step(d)`, if given, sees the data
+    after each step."""
     import jax
 
     from snake_mjx.control import cpg

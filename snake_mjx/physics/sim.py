@@ -1,5 +1,6 @@
-"""One physics step of the robot on its floor, batched-friendly: servo -> block pool -> mjx.step
-(or `newton.step`, the same step with the soft floor's Hessian solved by its Schur complement).
+"""One physics step of the robot on its floor, batched-friendly: servo -> block pool ->
+`newton.step` (MJX's step with its Newton Hessian solved by the arrow split's Schur complement,
+the default on both floors) or `mjx.step`.
 
 `Simulator` holds what is static (the compiled MuJoCo model, its MJX copy, index layout, block
 pool); `SimState` is the pytree that changes. Per-member floor numbers (`FloorParams`) enter
@@ -30,7 +31,8 @@ class SimState(NamedTuple):
 
 
 # The largest timestep that passed the soft floor's fidelity check (experiments/lever_fidelity.py)
-# and kept a found gait's power at T = 30 s (docs/benchmarks.md, session 19); 12 ms failed the check.
+# and kept a found gait's power at T = 30 s; 12 ms failed the check (docs/design.md,
+# "Timestep, solver, precision").
 MAX_SOFT_TIMESTEP = 0.008
 
 
@@ -62,7 +64,8 @@ class Simulator:
         self.default_params = floor_params(cfg.floor, cfg.robot)
         # the diagonal part of the arrow split: the block slots' slides (none on the hard floor)
         # and the servo references (world children too, each touched by its servo's row alone),
-        # so that the dense part is the robot's own 20 dofs, not 34 (docs/benchmarks.md, s42)
+        # so that the dense part is the robot's own 20 dofs, not 34 (docs/design.md, "The arrow
+        # split")
         self.arrow: Optional[arrow.ArrowLayout] = (
             arrow.arrow_layout(self.mj_model, np.append(self.layout.block_dof.ravel(),
                                                         self.layout.servo_ref_dof))
@@ -94,10 +97,9 @@ class Simulator:
     def forward(self, mx: mjx.Model, d: mjx.Data) -> mjx.Data:
         """`mjx.forward` as `step` computes it: with the arrow step, its own forward dynamics
         (`newton.forward`), which leaves efc_J (empty: `without_dense_jacobian`) and make_data's
-        zero qLD as they are. Not MJX's dense forward beside the arrow step: that put a second
-        copy of MJX's heavy passes in every soft program (on a 2-core CPU jit(init) compiled in
-        144 s with it, 108 s without, a soft population in 244 s and 204 s, with the same scores
-        to the bit)."""
+        zero qLD as they are. Not MJX's dense forward beside the arrow step: that would put a
+        second copy of MJX's heavy passes in every soft program, for the same scores to the bit
+        (docs/design.md, "Program-level choices")."""
         if self.arrow is None:
             return mjx.forward(mx, d)
         sc = self.cfg.sim
@@ -130,14 +132,12 @@ class Simulator:
 def without_dense_jacobian(d: mjx.Data) -> mjx.Data:
     """`d` with its dense constraint Jacobian efc_J (nefc x nv) as an empty (nefc x 0) array.
 
-    The arrow step never reads or writes efc_J (its rows live in the arrow split, `arrow.py`),
-    but make_data's zeros were 5.3 MB of the uncapped soft floor's 5.8 MB of state per
-    individual (0.49 MB without), held by every batch of states outside a program (bench's rest
-    states at batch 8192: 47 GB, 4 GB without); inside a program XLA did not materialise them
-    (the same CPU buffer assignment with and without, docs/benchmarks.md). On a 2-core
-    CPU (session 31) a soft population scores the same to the bit without them; its compile and
-    run times moved by less than that host's noise (one program compiled in 51 s and in 85 s).
-    MJX's dense step forms efc_J afresh from such a Data."""
+    The arrow step never reads or writes efc_J (its rows live in the arrow split,
+    `snake_mjx.solver.arrow`), but make_data's zeros are 5.3 MB of the uncapped soft floor's
+    5.8 MB of state per individual (0.49 MB without), held by every batch of states outside a
+    program (at batch 8192: 47 GB, 4 GB without); inside a program XLA does not materialise
+    them, and a population scores the same to the bit without them (docs/design.md,
+    "Program-level choices"). MJX's dense step forms efc_J afresh from such a Data."""
     nefc = d._impl.efc_J.shape[0]
     return d.replace(_impl=d._impl.replace(efc_J=jnp.zeros((nefc, 0), d._impl.efc_J.dtype)))
 
@@ -202,8 +202,8 @@ class ChunkRunner:
 
     `run(mx, state, targets)` splits targets (T, n_joints) into chunks of `chunk` steps (T must
     be a multiple of `chunk`) and concatenates the traces on the host. `init(mx)` is
-    `Simulator.init` jitted: called eagerly, MJX runs op by op, and on the soft floor that took
-    255 s the first time and 59 s every later time on a 2-core CPU, against one compile.
+    `Simulator.init` jitted: called eagerly, MJX runs op by op, which on the soft floor takes a
+    minute or more a call on a CPU, against one compile (docs/design.md, "Program-level choices").
     """
 
     def __init__(self, sim: "Simulator", chunk: int):
