@@ -53,9 +53,9 @@ def histories(folder: Path) -> dict[str, np.ndarray]:
     return out
 
 
-# The searches of issue 5 (experiments/results/search_NAME) and what each is, for Figure 11 and
-# Table 1: the paper's two floors at the horizons we could afford first, the soft floor at the
-# paper's T = 30 s, then the hard floor with rolling friction (docs/results.md, claim 1) at both.
+# Our searches (experiments/results/search_NAME) and what each is, for Figure 11 and Table 1:
+# the paper's two floors at shorter horizons, the soft floor at the paper's T = 30 s, and the hard
+# floor with rolling friction (docs/results.md, "What differs from the paper") at both.
 SEARCHES = (("soft", "soft floor"), ("soft_T30", "soft floor, T = 30 s"), ("hard", "hard floor"),
             ("hard_rolling", "hard floor, rolling friction"),
             ("hard_rolling_T30", "hard floor, rolling friction, T = 30 s"))
@@ -98,10 +98,10 @@ EXTRA_VALIDATIONS = (("validation_soft_T30_searches", "MJX, soft floor, T = 30 s
 
 MOVED_M = 0.05  # |d| over T above which a run counts as having moved (table's "moved" column)
 
-# Figure 14 at the paper's horizon (session 14): the soft floor's matrix with both T = 30 s
-# searches' bests beside the same sets and keys on the rolling-friction hard floor, whose rows
-# of the soft T = 30 s search's best are named "alpha T30" there (None: rows left out, the
-# T = 5 s soft search's alpha). "before search" is each floor's own search start.
+# Figure 14 at the paper's horizon: the soft floor's matrix with both T = 30 s searches' bests
+# beside the same sets and keys on the rolling-friction hard floor, whose rows of the soft
+# T = 30 s search's best are named "alpha T30" there (None: rows left out, the T = 5 s soft
+# search's alpha). "before search" is each floor's own search start.
 T30_MATRIX = (("validation_soft_T30_searches", {}),
               ("validation_hard_rolling_T30", {"alpha": None, "alpha'": None, "alpha T30": "alpha",
                                                "alpha T30'": "alpha'"}))
@@ -325,7 +325,7 @@ CLAIMS = [(2, floor, mine, other) for floor, mine, other in (
 CLAIM1 = [(1, "soft", "alpha", "before search"), (1, "hard", "beta", "before search")]
 
 # The soft T = 30 s matrix's claims: claim 1, the paper's claims 2 and 3 for every set, and again
-# for "alpha T30", the best of the soft search at the paper's horizon (session 14).
+# for "alpha T30", the best of the soft search at the paper's horizon.
 CLAIMS_SOFT_T30 = CLAIM1 + CLAIMS + [(1, "soft", "alpha T30", "before search"), (2, "soft", "alpha T30", "beta"),
                                      (2, "soft", "alpha T30", "paper beta"), (2, "soft", "alpha T30", "beta T30 (rolling)"),
                                      (3, "soft", "alpha T30", "alpha T30'"),
@@ -374,8 +374,9 @@ def figure14_matrix(stats: dict, stem: Path, ours_title: str, paper_title: str, 
     return paths, validation_md(stats, OURS + PAPER + ["before search"]), claims_md(stats, claims)
 
 
-# Issue 6: each series of the floor comparison is one sweep.csv under experiments/results/;
-# the first folder present serves (GPU runs first, then the CPU stand-ins).
+# The floor-stiffness comparison (docs/results.md, "Floor stiffness"): each series is one
+# sweep.csv under experiments/results/; the first folder present serves (a GPU run, else the
+# CPU run).
 SWEEP_SERIES = (
     ("GA per floor, re-evaluated", ("sweep_eval_optima", "sweep_cpu_eval_optima")),
     ("robust GA (mean f over the 8 soft floors)", ("sweep_eval_robust",)),
