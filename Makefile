@@ -39,6 +39,7 @@ search: install
 # Every figure and table of docs/results.md from the committed results (no GPU needed).
 figures: install
 	$(PY) experiments/figures.py
+	$(PY) experiments/performance_tables.py
 	$(PY) experiments/config_reference.py
 
 clean:
