@@ -1,16 +1,15 @@
 """Where a compiled program's device time goes, from one `jax.profiler` trace.
 
 Why: `bench --profile` times each prefix of the step's stages as its own program, which costs one
-compile per stage (on the GPU ~70 s each for the soft floor's solver stages: session 14's profile
-printed nothing before its call ended) and cannot say how much of a step is kernels and how much
-is the time between them (launches, and the host round trip of every `while_loop` iteration's
-predicate). Here the step is compiled once with each stage under its own `jax.named_scope`, run
-under the profiler, and every device operation in the trace is attributed to the stage whose
-scope its HLO metadata names. The result per step: each stage's kernel time and kernel count, the
+compile per stage (on the GPU a minute or more each for the soft floor's solver stages) and
+cannot say how much of a step is kernels and how much is the time between them (launches, and
+the host round trip of every `while_loop` iteration's predicate). Here the step is compiled once
+with each stage under its own `jax.named_scope`, run under the profiler, and every device
+operation in the trace is attributed to the stage whose scope its HLO metadata names. The result per step: each stage's kernel time and kernel count, the
 kernels' busy time in all, and the wall time of the traced run and of an untraced one. The
-profiler slows a run (on an H200 the hard step took 1.70 ms traced against 1.10 untraced), so
-the busy time is to be read against the untraced wall: the gap is the device's idle time between
-kernels, at most (docs/benchmarks.md, session 15: the soft step is busy 94% of it).
+profiler slows a run, so the busy time is to be read against the untraced wall: the gap is the
+device's idle time between kernels, at most (docs/design.md, "Tree passes without a step per
+level", quotes a soft step's busy share).
 
 The trace is read with `jax.profiler.ProfileData` (no TensorFlow or TensorBoard needed). On the
 GPU the operations are the device plane's kernel and copy events; on the CPU (the tests) the XLA

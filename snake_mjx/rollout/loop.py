@@ -1,14 +1,14 @@
 """The batched rollout: the whole population in one device call (Sec. 4, Figure 8).
 
 Per control step, inside a jitted `lax.scan`: tactile sensors from the last contact forces ->
-Matsuoka network update (RK4, Eq. 9) -> joint targets -> servo -> `mjx.step` -> power and
+Matsuoka network update (RK4, Eq. 9) -> joint targets -> servo -> `Simulator.step` -> power and
 displacement accumulators. `jax.vmap` runs individuals (and, when given, their floors) side by
 side. Only a `Score` per individual leaves the device unless a trace is asked for.
 
 The settling before t = 0 (joints held straight, CPG held) runs in the same scan as the gait, its
 steps told apart by a step counter: the physics step, the largest part of the program, is then
-compiled once, not once for settling and once for the gait (a hard-floor population's compile
-on CPU fell from 93 s to 57 s).
+compiled once, not once for settling and once for the gait (about half the compile of two scans
+on the CPU: docs/design.md, "Program-level choices").
 """
 
 from __future__ import annotations
@@ -88,7 +88,7 @@ class Rollout:
         return mx, net, self.advance(mx, net, feedback, carry, self.n_settle)[0]
 
     def control_step(self, mx, net, feedback, c: Carry) -> tuple[Carry, Trace]:
-        """One step of Figure 8: sensors -> CPG (RK4) -> targets -> servo -> mjx.step -> power.
+        """One step of Figure 8: sensors -> CPG (RK4) -> targets -> servo -> physics step -> power.
 
         While `c.steps < n_settle` it is a settling step instead: the same physics step with the
         joints held at 0, the CPG held at its initial state and no work counted; the COM after
@@ -177,7 +177,7 @@ class Rollout:
         """`population`, run as several device calls of `segment_steps` steps each (settling
         included), with `on_segment(steps_done, n_settle + n_steps)` called on the host after
         each, so a long rollout can report progress (the searches report per generation; five
-        30 s soft rollouts on a 2-core CPU run for ~7 minutes). The same steps in the same order:
+        30 s soft rollouts run for minutes on a CPU). The same steps in the same order:
         the same Score as `population` to float rounding. Compiles a start, a segment (and a
         shorter last one when `segment_steps` does not divide the steps) and a finish program,
         once per Rollout (`_segment_program`)."""
