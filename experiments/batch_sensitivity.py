@@ -1,4 +1,4 @@
-"""How much an individual's f depends on the batch it runs in (docs/benchmarks.md, session 9).
+"""How much an individual's f depends on the batch it runs in (`[sim] solver`, docs/configuration.md).
 
 1 s on the soft floor with feedback on: 8 individuals (the paper's soft set and 7 perturbed by
 20% per gene) in one batch, and the first 4 again each alone; appends one JSON line with the

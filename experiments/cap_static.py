@@ -1,4 +1,4 @@
-"""What MJX's contact cap costs when the robot lies flat: the static sinkage (issue 3's levers).
+"""What MJX's contact cap costs when the robot lies flat: the static sinkage.
 
 `lever_fidelity.py` cleared the cap of 160 on 2 s of scripted sidewinding, where at most ~140 of
 the 540 block contacts touch at once. A straight robot at rest presses more (201 at the paper's

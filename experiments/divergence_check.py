@@ -1,6 +1,6 @@
 """Which of `bench --rollouts`' random genomes diverge in a T = 30 s soft rollout, in chunks on the
-CPU, and whether a diverged one diverges alone (session 22: at dt 8 ms one of the 256 diverged on
-an H200, docs/benchmarks.md).
+CPU, and whether a diverged one diverges alone (at dt 8 ms one of the 256 diverged on an H200;
+docs/performance.md).
 
     python experiments/divergence_check.py --timestep 0.008 --line-search exact --out FILE.json
     python experiments/divergence_check.py --timestep 0.008 --member 234 --line-search zoom ...

@@ -1,4 +1,4 @@
-"""The hard floor's arrow step (session 42: its diagonal the 14 servo references) against MJX's
+"""The hard floor's arrow step (its diagonal the 14 servo references) against MJX's
 own `mjx.step` on the CPU, and what it does to a rendered gait. Printed and written to --out:
 
 1. The 15-link robot, straight on the plane, its servos driven to fixed targets, 500 steps in one

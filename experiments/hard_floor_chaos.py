@@ -1,4 +1,4 @@
-"""Why the hard-floor CPG rollout in MJX (float32) leaves plain MuJoCo (C) by 2 s (session 30).
+"""Why the hard-floor CPG rollout in MJX (float32) leaves plain MuJoCo (C) by 2 s.
 
 The Table 1 hard parameters, open loop, 2 s after the settling, on the 15-link robot. Three
 measurements, printed and written to --out as JSON:

@@ -1,4 +1,4 @@
-"""What each soft-floor speed lever costs in fidelity (issue 3; docs/benchmarks.md).
+"""What each soft-floor speed lever costs in fidelity (docs/performance.md).
 
 For each configuration: 2 s of the scripted sidewinding pattern on the near-robot floor in MJX
 against plain MuJoCo (C) on the full static field (the check of tests/test_floor.py), reporting
@@ -32,7 +32,7 @@ LEVERS = {
     "cap 160 + 24 slots": {"sim": {"max_contact_points": 160}, "floor": {"slots_per_link": 24}},
     "CG 8 + cap 160 + 24 slots": {"sim": {"max_contact_points": 160, "solver": "CG", "iterations": 8},
                                   "floor": {"slots_per_link": 24}},
-    # session 9: the levers `experiments/device/call_bench.sh levers` times (docs/benchmarks.md)
+    # each lever alone and combined, with the caps of 160 and 256
     "contact cap 256": {"sim": {"max_contact_points": 256}},
     "Newton 2 + cap 160": {"sim": {"max_contact_points": 160, "iterations": 2}},
     "Newton 1 + cap 160": {"sim": {"max_contact_points": 160, "iterations": 1}},
@@ -47,22 +47,21 @@ LEVERS = {
     "CG 8 + cap 256": {"sim": {"max_contact_points": 256, "solver": "CG", "iterations": 8}},
     "CG 8 + cap 256 + dt 4 ms": {"sim": {"max_contact_points": 256, "solver": "CG", "iterations": 8,
                                          "timestep": 0.004}},
-    # session 10: the arrow Newton solve (snake_mjx/newton.py), the same iterates as "dense"
+    # the arrow Newton solve (snake_mjx/solver/newton.py), the same iterates as "dense"
     "arrow Newton (no cap)": {"sim": {"newton_hessian": "arrow"}},
     "arrow Newton + cap 256": {"sim": {"newton_hessian": "arrow", "max_contact_points": 256}},
     "arrow Newton + cap 256 + Newton 2 + line search 3 + dt 4 ms": {
         "sim": {"newton_hessian": "arrow", "max_contact_points": 256, "iterations": 2,
                 "ls_iterations": 3, "timestep": 0.004}},
-    # session 19: the next timesteps (8 ms would halve a generation again; 12 and 16 ms find where
-    # the lever ends; docs/benchmarks.md)
+    # longer timesteps (8 ms halves a generation again; 12 and 16 ms find where the lever ends)
     **{f"arrow Newton + cap 256 + dt {ms} ms": {
         "sim": {"newton_hessian": "arrow", "max_contact_points": 256, "timestep": ms / 1000}}
        for ms in (8, 12, 16)},
-    # session 20: the exact line search (snake_mjx/linesearch.py), alone and with dt 8 ms
+    # the exact line search (snake_mjx/solver/linesearch.py), alone and with dt 8 ms
     **{f"arrow Newton + cap 256 + exact line search{dt}": {
         "sim": {"newton_hessian": "arrow", "max_contact_points": 256, "line_search": "exact", **extra}}
        for dt, extra in (("", {}), (" + dt 8 ms", {"timestep": 0.008}))},
-    # session 23: one Newton iteration fewer at the GPU's defaults (exact search, dt 8 ms): the
+    # one Newton iteration fewer at the GPU's defaults (exact search, dt 8 ms): the
     # unrolled loop always runs its cap, so 3 of 4 would cut the solver's kernels by a quarter
     "arrow Newton + cap 256 + exact line search + dt 8 ms + Newton 3": {
         "sim": {"newton_hessian": "arrow", "max_contact_points": 256, "line_search": "exact",

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# GA searches of issue 5 on one floor: 3 seeds side by side (one batch), with the paper's
+# The GA searches of docs/results.md on one floor: 3 seeds side by side (one batch), with the paper's
 # objective (A = 100, B = 1, feedback on). Usage:
 #   bash experiments/search_floor.sh soft|hard [TIME_LIMIT_S] [extra snake_mjx.search options]
 # The budget config (experiments/configs/repro_<floor>.toml) says what differs from the paper.
@@ -7,7 +7,7 @@
 # die of it), checkpoints, and a re-run continues it. The small
 # result files are copied to experiments/results/search_<floor>/, with the latest checkpoint
 # (tens of kB): a fresh clone with no experiments/runs/<floor> continues the committed search
-# from it (experiments/runs/ is not committed, and a device machine's files last one session).
+# from it (experiments/runs/ is not committed, and a device machine's files do not outlast it).
 set -uo pipefail
 floor=$1; limit=${2:-0}; shift $(( $# >= 2 ? 2 : 1 ))
 out=experiments/runs/$floor

@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
-# Issue 6's floor sweeps over E = 1e3 .. 1e5 Pa (8 log-spaced values) and the hard floor, with
-# experiments/configs/sweep.toml. Usage:
+# The floor sweeps of docs/results.md ("Floor stiffness") over E = 1e3 .. 1e5 Pa (8 log-spaced
+# values) and the hard floor, with experiments/configs/sweep.toml. Usage:
 #   bash experiments/sweep_floors.sh STAGE [TIME_LIMIT_S [snake_mjx options, e.g. --duration 2]]
-#   evaluate  the soft-found (alpha) and hard-found (beta) best parameters of the issue-5 searches
+#   evaluate  the soft-found (alpha) and hard-found (beta) best parameters of the searches
 #             (experiments/results/search_{soft,hard}, the run with the smallest f) on every floor
 #   search    an independent GA per floor, all floors in one batch (resumes when re-run)
 #   robust    one GA scored on all 8 soft floors at once (mean f), then its best evaluated on

@@ -1,4 +1,4 @@
-"""How far one float32 ulp of the CPG weights moves a rollout's score (docs/benchmarks.md, session 27).
+"""How far one float32 ulp of the CPG weights moves a rollout's score (docs/scaling.md).
 
 The population a search scores first (generation 0 of `--seed`'s GA, the perturbation keys the
 search uses), scored once as it is and again with every weight scaled by 1 + k * 2^-23 (k ulps,

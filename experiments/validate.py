@@ -1,4 +1,4 @@
-"""Figure 14's validation matrix, for our searched parameters and for the paper's Table 1 (issue 5).
+"""Figure 14's validation matrix, for our searched parameters and for the paper's Table 1.
 
 Conditions: alpha (best found on the soft floor), beta (best on the hard floor), alpha' and beta'
 (the same with the feedback cut), and the paper's own Table 1 sets under the same four names;
