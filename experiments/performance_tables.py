@@ -35,8 +35,8 @@ LEVERS = (("max_contact_points", "sim"), ("iterations", "sim"), ("ls_iterations"
           ("cone", "sim"), ("timestep", "sim"), ("newton_hessian", "sim"), ("solver_loop", "sim"),
           ("line_search", "sim"), ("schur_solve", "sim"), ("slots_per_link", "floor"))
 ARROW_ONLY = ("solver_loop", "line_search", "schur_solve")
-# What a row ran where its JSON has no key for a lever: the lever did not exist yet, and the
-# program then was what the lever's first value names.
+# What a row ran where its JSON has no key for a lever: the program that the lever's first
+# value names (the JSON was written before bench recorded that lever).
 BEFORE_LEVER = {"solver_loop": "while", "line_search": "zoom", "schur_solve": "cholesky",
                 "newton_hessian": "dense", "cone": "pyramidal", "slots_per_link": 36}
 
@@ -58,8 +58,8 @@ class Run:
     """One measured row of a bench JSON, with what the JSON cannot say given explicitly.
 
     `engine` picks the row (the first of that engine and floor); `xla_flags` is required where
-    the JSON's info predates bench's record of XLA_FLAGS (the value is the row's definition in
-    the call that ran it); `ran` overrides recorded levers that the program of the day ignored."""
+    the JSON's info has no XLA_FLAGS (the value is the row's definition in the call that ran
+    it); `ran` overrides recorded levers that the program of that date ignored."""
 
     def __init__(self, file: str, engine: str, floor: str, xla_flags: str | None = None, ran: dict | None = None):
         self.file, data = file, load(file)
