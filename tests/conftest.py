@@ -24,9 +24,9 @@ CHUNK = 200  # steps per jitted chunk (0.4 s at dt = 2 ms)
 SETTLE_STEPS = 400  # 0.8 s: blocks (time constant 12 ms) and robot are at rest well before
 MOTION_STEPS = 1000  # 2 s of the scripted sidewinding pattern
 # The robot of the tests whose subject is the same code at any length (batching, segments,
-# sharding, the sweeps' floor plumbing): MJX's passes compile per link (a 1 s hard rollout of one
-# individual: 41 s with 15 links, 21 s with 8), and those files took most of a CI worker's time
-# with the 15-link robot (docs/benchmarks.md, session 29). Its physics keeps the 15-link robot.
+# sharding, the sweeps' floor plumbing): MJX's passes compile per link, so a shorter robot
+# compiles in about half the time (docs/design.md, "Program-level choices"). Its physics keeps
+# the 15-link robot.
 SHORT_ROBOT = RobotConfig(n_links=6)
 
 
@@ -63,7 +63,7 @@ def hard():
 @pytest.fixture(scope="session")
 def soft_fine(soft):
     """The soft floor at half the time step, for step-size convergence, run by `soft`'s
-    compiled chunk (one soft compile fewer: ~2 min of CI)."""
+    compiled chunk (one soft compile fewer)."""
     cfg = ModelConfig(sim=SimConfig(timestep=0.001))
     fine = Simulator(cfg)
     return soft.with_model(cfg, fine.model_for(fine.default_params))
@@ -71,7 +71,7 @@ def soft_fine(soft):
 
 def _log_compiles(path: str) -> None:
     """Append one line per XLA compile, "seconds<TAB>function<TAB>test", to `path`
-    (SNAKE_MJX_COMPILE_LOG=path pytest ...): where CI's compile time goes. Compiles inside a
+    (SNAKE_MJX_COMPILE_LOG=path pytest ...): where the suite's compile time goes. Compiles inside a
     test's subprocesses (the CLI tests) are not seen; their time is in the test's duration."""
     from jax import monitoring
 
@@ -88,7 +88,7 @@ if os.environ.get("SNAKE_MJX_COMPILE_LOG"):
     _log_compiles(os.environ["SNAKE_MJX_COMPILE_LOG"])
 
 
-reference_run = run_targets_c  # plain MuJoCo (C) on the full static field (reference.py)
+reference_run = run_targets_c  # plain MuJoCo (C) on the full static field (physics/reference.py)
 
 
 @pytest.fixture(scope="session")
@@ -110,20 +110,18 @@ def reference_motion(motion_targets):
 
 # The longest files first: `make test` runs two xdist workers that take whole files (loadfile) in
 # collection order (`--no-loadscope-reorder`: xdist would otherwise queue files by their number of
-# tests, and test_sharding.py, 2 tests and ~3 min, ran last), so a long file collected last cannot
-# leave one worker idle at the end. Seconds in the comments: each file alone on a 2-core host in
-# session 29 (the files it moved to shorter robots) or its share of that session's fresh-clone CI
-# run scaled by 0.7 (about what two workers side by side cost each other); the order inside a
-# file is kept.
-LONGEST_FIRST = ("test_newton.py",  # ~440
-                 "test_rollout.py",  # ~250
-                 "test_search.py",  # ~240
-                 "test_sweep.py",  # ~235
-                 "test_floor.py",  # ~205
-                 "test_treepass.py",  # ~145
-                 "test_sharding.py",  # ~130
-                 "test_devicetrace.py",  # ~105
-                 "test_render.py",  # ~85
+# tests, which put a few-test but long file such as test_sharding.py last), so a long file
+# collected last cannot leave one worker idle at the end. The order is by each file's time on a
+# 2-core host, longest first; the order inside a file is kept.
+LONGEST_FIRST = ("test_newton.py",
+                 "test_rollout.py",
+                 "test_search.py",
+                 "test_sweep.py",
+                 "test_floor.py",
+                 "test_treepass.py",
+                 "test_sharding.py",
+                 "test_devicetrace.py",
+                 "test_render.py",
                  "test_evaluate.py", "test_model.py", "test_rolling.py", "test_sensors.py")
 
 

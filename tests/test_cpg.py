@@ -1,4 +1,4 @@
-"""Issue 3, show 1: the Matsuoka oscillator and network (Eq. 9) behave as the theory says."""
+"""The Matsuoka oscillator and network (Eq. 9) behave as the theory says."""
 
 
 import jax

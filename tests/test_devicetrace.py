@@ -70,8 +70,8 @@ def test_each_stage_names_its_costliest_operations():
 @pytest.fixture(scope="module")
 def traced(tmp_path_factory):
     """A scan of two scoped stages, one 4096x the other's multiply-adds, traced on the CPU (at
-    512x, 32 against 256 wide, a loaded 2-core CI host once timed the small stage at 0.41 ms a
-    step, the big one at 0.99: the small kernels' fixed cost, not their work)."""
+    512x, 32 against 256 wide, a loaded 2-core host timed the small stage at 0.41 ms a step and
+    the big one at 0.99: the small kernels' fixed cost, not their work)."""
 
     def body(carry, _):
         small, big = carry
@@ -103,8 +103,8 @@ def test_trace_attributes_each_stage_its_kernels(traced):
 
 
 def test_bench_trace_finds_every_stage_of_the_hard_step(tmp_path):
-    """`bench --trace` on the hard floor's step (the arrow step since session 42, its diagonal the
-    servo references): each of its stages (the block pool aside, which the hard floor lacks) and
+    """`bench --trace` on the hard floor's step (the arrow step, its diagonal the servo
+    references): each of its stages (the block pool aside, which the hard floor lacks) and
     each part of the arrow solve runs kernels under its scope, and they are most of the step's."""
     from snake_mjx.perf import profile
     from snake_mjx.solver import newton

@@ -1,4 +1,5 @@
-"""Issue 2, shows 2-4 and 6: the near-robot soft floor against plain MuJoCo on a full field.
+"""The near-robot soft floor against plain MuJoCo on a full field: support, sinkage and footprint
+at rest, 2 s of motion, a long tow, a link pressed onto the ground, and the timestep.
 
 The reference (`snake_mjx.physics.reference`) is the same robot on a static field of real blocks, one per
 2 cm cell, at least 1.6 m x 0.6 m, simulated by MuJoCo's C engine with its own collision search.

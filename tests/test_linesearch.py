@@ -1,5 +1,5 @@
-"""The exact line search's breakpoints and minimiser (snake_mjx/linesearch.py) against a float64
-bisection of the same piecewise-linear derivative, on random rows of every kind the soft
+"""The exact line search's breakpoints and minimiser (snake_mjx/solver/linesearch.py) against a
+float64 bisection of the same piecewise-linear derivative, on random rows of every kind the soft
 floor's solve has: equalities, friction-loss (Huber) rows, contacts and limits. The search on a
 real solver state against MJX's zoom is in tests/test_newton.py."""
 

@@ -1,4 +1,5 @@
-"""Issue 2, show 1: the robot is the paper's (Sec. 2.1) and the servo keeps its limits."""
+"""The robot is the paper's (Sec. 2.1) and the servo keeps its limits; the warnings for settings
+outside the soft floor's checked range."""
 
 import jax.numpy as jnp
 import mujoco

@@ -1,6 +1,6 @@
-"""The arrow Newton solve (snake_mjx/newton.py) and its constraint rows (snake_mjx/arrow.py)
-against MJX's dense ones, and the arrow step's smooth forces (snake_mjx/smooth.py) against MJX's,
-on a soft-floor state."""
+"""The arrow Newton solve (snake_mjx/solver/newton.py) and its constraint rows
+(snake_mjx/solver/arrow.py) against MJX's dense ones, and the arrow step's smooth forces
+(snake_mjx/solver/smooth.py) against MJX's, on a soft-floor state and on the hard floor."""
 
 import copy
 import dataclasses
@@ -41,11 +41,10 @@ def _pressed(condim: int = 3, slots_per_link: int = 12):
     """The straight robot at rest on the soft floor, with a random velocity on its dofs so that
     contacts slide and friction rows are active both ways. An 8-link robot (N_LINKS; the same
     12.3 kg), cap 160 and 12 block slots a link (nv 116, against the 15-link robot's 214 and the
-    default 36 slots' 574) keep the programs small: MJX's passes cost compile time per body (on
-    a 2-core CI host the 15-link 12-slot state took 82 s, not ~130 s with 36 slots; this file
-    took 839 s of a CI worker with 15 links and 412-444 s alone with 8), and the arrow split, the
-    rows and the solve are the same code at any number of links and blocks. The 15-link robot's
-    arrow step (the soft floor's default) is checked against plain MuJoCo in tests/test_floor.py."""
+    default 36 slots' 574) keep the programs small: MJX's passes cost compile time per body, and
+    the arrow split, the rows and the solve are the same code at any number of links and blocks.
+    The 15-link robot's arrow step (the default) is checked against plain MuJoCo in
+    tests/test_floor.py and tests/test_rollout.py."""
     cfg = ModelConfig(robot=RobotConfig(n_links=N_LINKS), sim=SimConfig(max_contact_points=160, newton_hessian="arrow"))
     cfg = dataclasses.replace(cfg, floor=dataclasses.replace(cfg.floor, condim=condim, slots_per_link=slots_per_link))
     with warnings.catch_warnings():
@@ -104,9 +103,9 @@ def test_arrow_smooth_acceleration_as_accurate_as_mjx_solve_m(pressed):
     float64 solve as MJX's to a factor 2, as the direction's and Euler's tests ask, at the robot's
     dofs and at the blocks' (M's robot part is ill-conditioned,
     test_arrow_euler_as_accurate_as_mjx_euler). Which of the two float32 solves is closer depends
-    on the host's summation order: on session 33's AVX2-only AMD EPYC host the arrow's error at
-    the robot's dofs was 1.18x MJX's (1.8e-3 and 1.5e-3 against a largest |qacc| of 9.8; equal at
-    the blocks'), so the factor 1 this test asked before failed there; earlier hosts passed it."""
+    on the host's summation order: on an AVX2-only AMD EPYC host the arrow's error at the robot's
+    dofs was 1.18x MJX's (1.8e-3 and 1.5e-3 against a largest |qacc| of 9.8; equal at the
+    blocks'), hence a factor 2, not 1."""
     sim, m, d = pressed
     blocks = sim.layout.block_dof.ravel()  # their springs and dampers at rest cancel gravity: push them
     block_qpos = np.asarray(m.jnt_qposadr)[np.asarray(m.dof_jntid)[blocks]]

@@ -1,4 +1,5 @@
-"""Issue 3, shows 2-5: the batched rollout and its on-device fitness (show 4 at 2 s in float64)."""
+"""The batched rollout and its on-device fitness, and the hard-floor CPG rollout against plain
+MuJoCo (1 s in float32, 2 s in float64)."""
 
 import jax
 import jax.numpy as jnp
@@ -34,9 +35,9 @@ def short_rollout():
     sim = Simulator(ModelConfig(robot=SHORT_ROBOT, floor=FloorConfig(kind="hard")))
     ro = Rollout(sim, objective=ObjectiveConfig(duration=DURATION))
     ro.single_nofb_jit = jax.jit(lambda p, k: ro.single(p, k, feedback=False))
-    # feedback static, as the search compiles it (engine.py): a traced switch would save a compile
-    # but is another program, and on the hard floor another program is another draw (README,
-    # "Known limits": its Table 1 score moved 7% open loop after 1 s)
+    # feedback static, as the search compiles it (optim/engine.py): a traced switch would save a
+    # compile but is another program, and on the hard floor another program is another draw (its
+    # Table 1 score moved 7% open loop after 1 s; docs/design.md, "Known limits of the model")
     ro.population_jit = jax.jit(lambda p, k: ro.population(p, k, feedback=True))
     ro.population_nofb_jit = jax.jit(lambda p, k: ro.population(p, k, feedback=False))
     return ro
@@ -81,7 +82,7 @@ def test_population_in_segments_equals_one_call(short_rollout):
     first compiled (its last segment's, and its start and finish). Against
     `population`'s single device call the programs differ, and the hard floor's contact forces
     amplify their rounding (as the test above says of batch sizes): on the 15-link robot the
-    Table 1 individual's f differed by 1.2e-4 on one CI host and 4.4e-3 on another (V by 7.0e-3;
+    Table 1 individual's f differed by 1.2e-4 on one host and 4.4e-3 on another (V by 7.0e-3;
     random individuals up to 30%), so one call is matched to 3e-2, which still catches a lost segment or a power
     integral restarted at a segment's start (each moves W or |d| by about half)."""
     params = random_params(jax.random.PRNGKey(1), 8).at[3].set(load_params("hard"))
@@ -144,10 +145,10 @@ def test_hard_floor_cpg_rollout_matches_plain_mujoco(hard, hard_rollout):
 
 
 def test_hard_floor_cpg_rollout_matches_plain_mujoco_for_2_s_in_float64():
-    """Issue 3's show 4 at its full 2 s: MJX and plain MuJoCo (C) on the same model, both in
+    """2 s of the hard-floor CPG rollout: MJX and plain MuJoCo (C) on the same model, both in
     float64 with Newton run to convergence (50 iterations, tolerance 1e-14; C's Newton converges
     within 7), the Table 1 hard parameters open loop. Measured: 1.8e-7 m apart after 2 s on a
-    0.43 m path, so this asks for 1e-3 of the path (the issue: 10%).
+    0.43 m path, so this asks for 1e-3 of the path (the float32 test above: 10%).
 
     What the float32 test above cannot reach, and why: the gait is chaotic. In C alone (float64,
     0.41 m path), params scaled by 1 + 2^-23 (one float32 ulp) move the COM 2.2e-6 m by 1 s and

@@ -1,4 +1,4 @@
-"""Issue 2, show 5: a known force pressed on a link reads back as s_i; an axial one reads ~0.
+"""The tactile sensors: a known force pressed on a link reads back as s_i; an axial one reads ~0.
 
 The robot's head is fixed 0.3 m above a hard floor (no floor contact), gravity is off, and a small
 free sphere is pushed against one link by a constant external force; after 0.3 s (before the

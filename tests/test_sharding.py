@@ -1,19 +1,18 @@
-"""The population over several devices (issue 8), on CPU with 4 simulated host devices.
+"""The population over several devices, on CPU with 4 simulated host devices.
 
 Each run is a subprocess, since the device count is fixed when JAX starts. The hard floor (its
-step compiles in ~40 s on CPU against the soft floor's ~150 s; the sharding is the same code), a
-short robot (conftest's SHORT_ROBOT, 6 links: the three searches took 343 s of a CI worker with
-15 links, 127 s alone with 6), feedback off and the horizon short, so that the
-comparison is about sharding and padding, not about how a different batch layout's float
-rounding grows through tactile feedback (tests/test_rollout.py).
+step compiles several times faster than the soft floor's on the CPU; the sharding is the same
+code), a short robot (conftest's SHORT_ROBOT, 6 links), feedback off and the horizon short, so
+that the comparison is about sharding and padding, not about how a different batch layout's
+float rounding grows through tactile feedback (tests/test_rollout.py).
 
 What must be equal is the GA's trajectory: the genomes of every generation, bit for bit (a member
 scored on the wrong device slot, or a padded copy kept, changes the selection). The scores agree
 only to the rollout's conditioning, not to float rounding: even open loop, a 0.1 s hard-floor
 rollout moves a member's P by 1.5e-3 and its f by 1.2e-4 when one weight moves by one float32
-ulp (measured session 27, in both the two-scan and the one-scan rollout), and two compiles of the
-same population (the whole generation in one jit on one device, or the objective alone) gave one
-member's f 1.4% apart. So the history's scores are compared at rtol 3e-2.
+ulp (experiments/ulp_sensitivity.py), and two compiles of the same population (the whole
+generation in one jit on one device, or the objective alone) gave one member's f 1.4% apart. So
+the history's scores are compared at rtol 3e-2.
 """
 
 from __future__ import annotations

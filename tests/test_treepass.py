@@ -1,7 +1,8 @@
-"""The tree's summing passes as products (snake_mjx/treepass.py) and the smooth step's functions
-built on them (snake_mjx/smooth.py) against MJX's own level-by-level passes: on a small model
-with every joint type, a body with two joints, a ball below a hinge, a free body that is not a
-leaf and leaves with and without a dof; and on the soft floor's pressed state (test_newton's)."""
+"""The tree's summing passes as products (snake_mjx/solver/treepass.py) and the smooth step's
+functions built on them (snake_mjx/solver/smooth.py) against MJX's own level-by-level passes: on
+a small model with every joint type, a body with two joints, a ball below a hinge, a free body
+that is not a leaf and leaves with and without a dof; and on the soft floor's pressed state
+(test_newton's)."""
 
 import jax
 import mujoco
