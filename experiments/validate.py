@@ -53,7 +53,7 @@ def initial_individual(cfg, seed: int = 0) -> np.ndarray:
     from snake_mjx.optim import engine, ga
 
     state = engine.init([seed], cfg.ga)
-    return np.asarray(ga.ask(jax_tree_first(state.ga), cfg.ga))[0]
+    return np.asarray(ga.ask(jax_tree_first(state.opt), cfg.ga))[0]
 
 
 def jax_tree_first(tree):

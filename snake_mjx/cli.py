@@ -13,7 +13,7 @@ import sys
 from pathlib import Path
 from typing import Optional
 
-from snake_mjx.config import SearchConfig
+from snake_mjx.config import OPTIMIZERS, SearchConfig
 from snake_mjx.config.files import ConfigError, apply, load, parse_assignments
 from snake_mjx.optim.search import check_saved_config
 
@@ -39,6 +39,8 @@ def fail(message: str) -> int:
 def add_config_arguments(p: argparse.ArgumentParser) -> None:
     """The options that set SearchConfig values (search and sweep)."""
     p.add_argument("--config", help="TOML file with any of the sections of config.toml")
+    p.add_argument("--optimizer", choices=OPTIMIZERS,
+                   help="the paper's GA (default) or an evosax strategy (ga.optimizer)")
     p.add_argument("--population", type=int, help="individuals per generation (ga.population)")
     p.add_argument("--generations", type=int, help="generations to run in total (ga.generations)")
     p.add_argument("--duration", type=float, help="T in seconds (objective.duration)")
@@ -78,6 +80,7 @@ def resolve(a: argparse.Namespace, out: Optional[Path] = None, check: bool = Tru
         ("run", "seed", a.seed), ("run", "runs", a.runs),
         ("run", "feedback", False if a.no_feedback else None),
         ("ga", "internal_genes", True if a.internal_genes else None),
+        ("ga", "optimizer", getattr(a, "optimizer", None)),
     ]:
         if value is not None:
             flags.setdefault(section, {})[key] = value

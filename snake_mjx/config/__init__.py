@@ -5,6 +5,6 @@ the package."""
 from snake_mjx.config.files import (ConfigError, apply, differences, dumps, load, loads,  # noqa: F401
                                     parse_assignments)
 from snake_mjx.config.schema import (AUTO_SOLVE, GRAVITY, LINE_SEARCHES, MJX_SOLVE,  # noqa: F401
-                                     SCHUR_SOLVES, SOLVER_LOOPS, CPGConfig, FloorConfig, GAConfig,
+                                     OPTIMIZERS, SCHUR_SOLVES, SOLVER_LOOPS, CPGConfig, FloorConfig, GAConfig,
                                      ModelConfig, ObjectiveConfig, RobotConfig, RunConfig,
                                      SearchConfig, ServoConfig, SimConfig)

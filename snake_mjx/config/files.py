@@ -19,12 +19,18 @@ from snake_mjx.config.schema import SearchConfig
 
 RESOLVED_HEADER = "# snake_mjx search configuration (every value resolved)"
 
-# Fields added after saved (resolved) configs existed, with the value all of those ran with.
-LEGACY_VALUES = {
-    ("sim", "newton_hessian"): "dense",  # session 10: the default became "arrow" (newton.py)
-    ("sim", "solver_loop"): "while",  # session 22: the default became "auto" (config.AUTO_SOLVE)
-    ("sim", "line_search"): "zoom",  # session 22: likewise
-    ("sim", "schur_solve"): "cholesky",  # session 42: the default became "auto" (fused on the GPU)
+# The saved-config schema: each version lists the keys it added, with the value that every run
+# saved before it ran with, so that an older run resumes as it ran. A saved config.toml states
+# its version (`schema_version`); one without it is version 1. CHANGELOG.md says what each
+# version changed in the defaults.
+SCHEMA_VERSION = 5
+ADDED_IN = {
+    2: {("sim", "newton_hessian"): "dense"},  # the default became "arrow" (solver/newton.py)
+    3: {("sim", "solver_loop"): "while",  # the defaults became "auto" (config.AUTO_SOLVE)
+        ("sim", "line_search"): "zoom"},
+    4: {("sim", "schur_solve"): "cholesky"},  # the default became "auto" (fused on the GPU)
+    5: {("ga", "optimizer"): "ga",  # evosax strategies (optim/strategies.py)
+        ("ga", "std_init"): 1.0},
 }
 
 
@@ -108,10 +114,15 @@ def loads(text: str, base: SearchConfig = SearchConfig(), source: str = "config"
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as e:
         raise ConfigError(f"{source} is not valid TOML: {e}") from None
+    version = data.pop("schema_version", 1)
+    if not isinstance(version, int) or not 1 <= version <= SCHEMA_VERSION:
+        raise ConfigError(f"{source}: schema_version must be an integer in 1..{SCHEMA_VERSION} "
+                          f"(this snake_mjx writes {SCHEMA_VERSION}), got {version!r}")
     if text.startswith(RESOLVED_HEADER):  # a run's saved config: fill in what it predates
-        for (section, key), value in LEGACY_VALUES.items():
-            if isinstance(data.get(section, {}), dict):
-                data.setdefault(section, {}).setdefault(key, value)
+        for added in range(version + 1, SCHEMA_VERSION + 1):
+            for (section, key), value in ADDED_IN[added].items():
+                if isinstance(data.get(section, {}), dict):
+                    data.setdefault(section, {}).setdefault(key, value)
     return apply(base, data)
 
 
@@ -160,7 +171,7 @@ def _toml_value(v) -> str:
 
 def dumps(cfg: SearchConfig) -> str:
     """Every resolved value of `cfg` as TOML; `loads(dumps(cfg)) == cfg`."""
-    lines = [RESOLVED_HEADER]
+    lines = [RESOLVED_HEADER, f"schema_version = {SCHEMA_VERSION}"]
     for section, values in to_dict(cfg).items():
         lines += ["", f"[{section}]"] + [f"{k} = {_toml_value(v)}" for k, v in values.items()]
     return "\n".join(lines) + "\n"

@@ -89,10 +89,10 @@ class FloorConfig:
     kind: str = "soft"  # "soft" (Sec. 2.2) or "hard" (Sec. 5.1: no vertical motion).
     youngs_modulus: float = 8.75e3  # Pa, Sec. 2.2 (a mattress, Inoue and Yamada 2016).
     thickness: float = 0.06  # m, L in Sec. 2.2; thickness at rest under gravity.
-    block_area: float = 4.0e-4  # m^2, S in Sec. 2.2 -> a 2 cm grid.
-    block_mass: float = 8.54e-3  # kg, M in Sec. 2.2.
-    sphere_diameter: float = 0.02  # m, Sec. 2.2 (Figure 4).
-    friction: float = 1.0  # Sec. 2.2.
+    block_area: float = 4.0e-4  # m^2, S in Sec. 2.2: one block's area seen from above (2 cm grid).
+    block_mass: float = 8.54e-3  # kg, M in Sec. 2.2: the mass of one block.
+    sphere_diameter: float = 0.02  # m, Sec. 2.2 (Figure 4): the sphere atop each block.
+    friction: float = 1.0  # dimensionless, Sec. 2.2: the floor's sliding-friction coefficient.
     # Contact dimensionality of every robot-floor pair (MuJoCo's condim). 3, sliding friction
     # only, is what the paper's engine (ODE) does by default. 4 adds torsional friction, 6 also
     # rolling friction, with the two coefficients below (m; MuJoCo's defaults). Our addition: with
@@ -101,7 +101,7 @@ class FloorConfig:
     condim: int = 3
     torsional_friction: float = 0.005  # m; used when condim >= 4
     rolling_friction: float = 1.0e-4  # m; used when condim == 6
-    # --- near-robot block pool (our choice; DESIGN.md "Soft floor") ---
+    # --- near-robot block pool (our choice; docs/design.md, "Soft floor") ---
     # Candidate cells per link: a window x window square of world cells around the link centre.
     # 9 cells (18 cm) covers every cell within R + r + margin of a 9 cm link at any yaw.
     window: int = 9
@@ -155,7 +155,7 @@ class FloorConfig:
         """The rigid ground the soft floor lies on, L below its surface (our choice: Sec. 2.2
         only says L is large enough for the deformation a lying robot causes). Without it a
         link pressed down by its servos went through the 6 cm of blocks and, once below their
-        spheres, fell (a link 16 m down after 5 s of a searched gait on the H100, 2026-12-13)."""
+        spheres, fell (a link 16 m down after 5 s of a searched gait)."""
         return self.surface_height - self.thickness
 
 
@@ -165,8 +165,8 @@ SCHUR_SOLVES = ("cholesky", "fused")  # SimConfig.schur_solve: cho_factor/cho_so
 # What SimConfig's "auto" solver_loop and line_search become on each JAX backend: the fastest
 # measured there, the same Newton iterates either way (tests/test_newton.py). On an H200 the soft
 # step at batch 256 took 4.23 ms with MJX's loops, 4.05 with the exact line search, 3.56 with it
-# unrolled (session 22, docs/benchmarks.md); on the CPU MJX's own are the faster (sessions 16,
-# 21). A backend not named keeps MJX's own.
+# unrolled (docs/performance.md); on the CPU MJX's own are the faster. A backend not named keeps
+# MJX's own.
 AUTO_SOLVE = {"gpu": {"solver_loop": "unrolled", "line_search": "exact", "schur_solve": "fused"}}
 MJX_SOLVE = {"solver_loop": "while", "line_search": "zoom", "schur_solve": "cholesky"}
 
@@ -180,44 +180,45 @@ class SimConfig:
     # diverge between a batch of 1 and of 8 within 10 steps (tactile 15 N apart), a sensitivity
     # the GA would see as noise; 4 Newton iterations keep them within 1e-3 N over 1 s.
     # Newton factorises a dense nv x nv matrix (nv = 574 on the soft floor): 4x the CPU cost.
-    # With feedback on, 1 s soft rollouts are batch-sensitive under either solver (session 9:
-    # up to 6% under CG 8, 69% under Newton 4; experiments/batch_sensitivity.py, docs/benchmarks.md).
+    # With feedback on, 1 s soft rollouts are batch-sensitive under either solver (up to 6% under
+    # CG 8, 69% under Newton 4: float32 round-off grown by the gait's chaos; docs/design.md).
     solver: str = "Newton"
-    iterations: int = 4
-    ls_iterations: int = 6
-    tolerance: float = 1e-10  # never met in float32: every step runs all iterations (no jumps)
-    cone: str = "pyramidal"
+    iterations: int = 4  # solver iterations per physics step (MuJoCo's opt.iterations)
+    ls_iterations: int = 6  # line-search steps per iteration (MuJoCo's opt.ls_iterations)
+    # dimensionless; never met in float32: every step runs all iterations (no jumps)
+    tolerance: float = 1e-10
+    cone: str = "pyramidal"  # friction cone: MuJoCo's default; the arrow solve needs it
     # How Newton solves for its search direction: "arrow" runs MJX's Newton iterates with the
     # Hessian solved through the Schur complement of the robot's 20 dofs (block dofs and servo
-    # references couple to nothing but the robot; snake_mjx/newton.py): equal to round-off,
+    # references couple to nothing but the robot; solver/newton.py): equal to round-off,
     # 5.4-6.5x faster a soft CPU step. "dense" is MJX's `mjx.step`, its Cholesky of all nv x nv.
-    # Since session 42 the hard floor runs the arrow too (its diagonal: the 14 servo references);
-    # before, it ran MJX's step whatever this said, so hard-floor runs saved before session 42
-    # resume with the arrow (the same iterates to round-off, not the same bits). CG and elliptic
-    # cones ignore it. Runs saved before session 10 used "dense" and keep it when resumed
-    # (configfile.LEGACY_VALUES).
+    # The hard floor runs the arrow too (its diagonal: the 14 servo references); hard-floor runs
+    # saved under schema version 3 or older ran MJX's step and resume with the arrow (the same
+    # iterates to round-off, not the same bits). CG and elliptic cones ignore it. Runs saved under
+    # schema version 1 used "dense" and keep it when resumed (config/files.py, ADDED_IN).
     newton_hessian: str = "arrow"
     # How the arrow solve's loops are traced (newton.solve): "while" as MJX (a while loop over the
     # Newton iterations, a scan over each line search's zoom steps); "unrolled_linesearch" and
     # "unrolled" trace those loops as straight-line masked copies: the same iterates, a loop-free
     # program for XLA to fuse (faster on the GPU, slower on the CPU, docs/benchmarks.md). "auto"
     # is the backend's fastest (AUTO_SOLVE: unrolled on the GPU, while elsewhere), chosen when a
-    # Simulator is built (`resolved`). Runs saved before session 22 ran "while" (LEGACY_VALUES).
+    # Simulator is built (`resolved`). Runs saved under schema version 2 or older ran "while".
     solver_loop: str = "auto"
     # The arrow solve's line search (newton.solve): "zoom" is MJX's (up to ls_iterations zoom steps
     # in a scan, 75% of the soft step's solver thunks on the CPU); "exact" finds the line's
-    # minimum in one sort of the rows' breakpoints, loop-free (snake_mjx/linesearch.py). "auto":
-    # exact on the GPU, zoom elsewhere (AUTO_SOLVE). Runs saved before session 22 ran "zoom".
+    # minimum in one sort of the rows' breakpoints, loop-free (solver/linesearch.py). "auto":
+    # exact on the GPU, zoom elsewhere (AUTO_SOLVE). Runs saved under schema version 2 or older
+    # ran "zoom".
     line_search: str = "auto"
     # How the arrow solve's 20 x 20 Schur complement (the robot's own dofs) is solved each Newton
     # iteration (newton.arrow_hessian_solve): "cholesky" is jax.scipy's cho_factor and cho_solve
     # (on the GPU a batched library Cholesky and two triangular solves); "fused" is one Pallas
-    # kernel doing all three (snake_mjx/cholesky_kernel.py; off the GPU Pallas's interpreter,
+    # kernel doing all three (solver/cholesky_kernel.py; off the GPU Pallas's interpreter,
     # slower). The same factorisation either way, so the same iterates to float round-off. "auto":
-    # fused on the GPU (session 42, H100: a dt 8 ms soft generation of 256 in 10.1-10.3 s against
-    # cholesky's 10.2-10.3, and 9.7 s against 10.4 with XLA's while-loop command buffers; it was
-    # slower at 34 x 34, when the servo references were in the dense part), cholesky elsewhere
-    # (AUTO_SOLVE). Runs saved before session 42 ran "cholesky".
+    # fused on the GPU (H100: a dt 8 ms soft generation of 256 in 10.1-10.3 s against cholesky's
+    # 10.2-10.3, and 9.7 s against 10.4 with XLA's while-loop command buffers,
+    # docs/performance.md), cholesky elsewhere (AUTO_SOLVE). Runs saved under schema version 3 or
+    # older ran "cholesky".
     schur_solve: str = "auto"
     # 0 disables MJX's contact cap (every pair's contact is kept). A cap keeps the deepest contacts
     # of a condim group, the ground plane's included: below the number pressing at once it drops
@@ -309,12 +310,20 @@ class ModelConfig:
     sim: SimConfig = SimConfig()
 
 
+# The optimisers a search can run (optim/strategies.py): the paper's GA, or one of evosax's
+# distribution-based strategies (CMA-ES, separable CMA-ES, SNES).
+OPTIMIZERS = ("ga", "cma_es", "sep_cma_es", "snes")
+
+
 @dataclasses.dataclass(frozen=True)
 class GAConfig:
-    """GA settings. The paper's values (its Figure 10) are not public; these are our choices."""
+    """Optimiser settings: the paper's GA (Sec. 4.2) or an evosax strategy (`optimizer`). The
+    paper's GA values (its Figure 10) are not public; these are our choices."""
 
+    # ours: the paper's GA by default; an evosax strategy searches the same genes in their ranges
+    optimizer: str = "ga"
     population: int = 64  # a device batch that fills a GPU well and runs on a CPU in minutes
-    generations: int = 50
+    generations: int = 50  # generations run in total (ask, evaluate, tell)
     truncation_rank: int = 32  # k_t: the better half may become parents
     crossover_rate: float = 0.9  # probability that a child is a uniform crossover (else a copy)
     mutation_rate: float = 1.0 / 120  # per bit: one flipped bit per genome on average
@@ -327,8 +336,16 @@ class GAConfig:
     internal_genes: bool = False
     internal_low: tuple = (1.0, 1.0, 0.05, 0.1, 0.5)
     internal_high: tuple = (10.0, 5.0, 0.5, 1.0, 2.0)
+    # evosax strategies only (their other hyper-parameters are evosax's defaults for the
+    # population and the number of genes): the initial step size, in units of each gene's range
+    # (evosax's default 1.0: the first population spreads over the whole box)
+    std_init: float = 1.0
 
     def __post_init__(self):
+        if self.optimizer not in OPTIMIZERS:
+            raise ValueError(f"optimizer must be one of {', '.join(OPTIMIZERS)}, got {self.optimizer!r}")
+        if not self.std_init > 0:
+            raise ValueError(f"std_init must be positive, got {self.std_init}")
         if self.population < 2:
             raise ValueError(f"population must be at least 2, got {self.population}")
         if self.generations < 1:

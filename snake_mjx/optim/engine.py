@@ -1,8 +1,8 @@
-"""One GA generation as one jitted device call, for R independent runs side by side.
+"""One generation as one jitted device call, for R independent runs side by side.
 
-`SearchState` batches the GA state of Sec. 4.2 over runs (seeds, or floors in a sweep); a
-generation is `ask -> objective -> tell` for all runs at once, and returns one history row per
-run. The objective is a function `(params (R, P, n_genes), keys (R, P, 2)) -> Fitness (R, P)`: the
+`SearchState` batches an optimiser's state (`strategies`: the GA of Sec. 4.2 or an evosax
+strategy) over runs (seeds, or floors in a sweep); a generation is `ask -> objective -> tell` for
+all runs at once, and returns one history row per run. The objective is a function `(params (R, P, n_genes), keys (R, P, 2)) -> Fitness (R, P)`: the
 batched rollout (`rollout_objective`) or, in tests, a cheap known problem.
 
 CPG-noise keys are `fold_in(run key, generation)`, so a generation's evaluation depends only on
@@ -12,14 +12,15 @@ the state it starts from: resuming from a checkpoint repeats the uninterrupted r
 from __future__ import annotations
 
 import functools
-from typing import Callable, NamedTuple, Optional
+from typing import Any, Callable, NamedTuple, Optional
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 
-from snake_mjx.optim import ga
 from snake_mjx.config import GAConfig, SearchConfig
+from snake_mjx.optim import ga
+from snake_mjx.optim.strategies import optimizer
 from snake_mjx.physics.floor import FloorParams
 from snake_mjx.optim.sharding import over_devices
 
@@ -40,18 +41,18 @@ Objective = Callable[[jax.Array, jax.Array], Fitness]
 
 
 class SearchState(NamedTuple):
-    """GA state of R runs (leading axis) and what is known about each run's best individual."""
+    """Optimiser state of R runs (leading axis) and what is known about each run's best."""
 
-    ga: ga.GAState
-    best_V: jax.Array  # (R,) V of ga.best_genome
-    best_P: jax.Array  # (R,) P of ga.best_genome
+    opt: Any  # the optimiser's state (strategies.Optimizer), batched over runs
+    best_V: jax.Array  # (R,) V of the best individual
+    best_P: jax.Array  # (R,) P of the best individual
     best_generation: jax.Array  # (R,) int32: generation (0-based) that found it, -1 before
 
 
 def init(seeds, cfg: GAConfig) -> SearchState:
     """Fresh state for runs with these integer seeds."""
     keys = jnp.stack([jax.random.fold_in(jax.random.PRNGKey(s), 0) for s in seeds])
-    state = jax.vmap(lambda k: ga.init(k, cfg))(keys)
+    state = jax.vmap(optimizer(cfg).init)(keys)
     n = len(seeds)
     # explicit dtypes: a weakly typed float here would make the second generation compile again
     return SearchState(state, jnp.full(n, jnp.nan, jnp.float32), jnp.full(n, jnp.nan, jnp.float32),
@@ -63,13 +64,33 @@ def eval_keys(seeds) -> jax.Array:
     return jnp.stack([jax.random.fold_in(jax.random.PRNGKey(s), 1) for s in seeds])
 
 
-def generation_inputs(state: SearchState, cfg: GAConfig, run_keys: jax.Array):
-    """(params (R, P, n_genes), keys (R, P, 2)): what a generation scores, every run's decoded
-    population and its members' CPG-perturbation keys (fresh each generation)."""
-    params = jax.vmap(lambda s: ga.ask(s, cfg))(state.ga)  # n_genes: 10, or 15 with internal genes
+def generation(state: SearchState) -> jax.Array:
+    """(R,) int32: generations told so far, per run."""
+    return _generation(state.opt)
+
+
+def _generation(opt_state) -> jax.Array:
+    return opt_state.generation  # every Optimizer's state keeps it under this name
+
+
+def best_params(state: SearchState, cfg: GAConfig) -> tuple[jax.Array, jax.Array]:
+    """(params (R, n_genes), f (R,)) of each run's best individual told so far."""
+    return jax.vmap(optimizer(cfg).best)(state.opt)
+
+
+def ask(state: SearchState, cfg: GAConfig, run_keys: jax.Array):
+    """(params (R, P, n_genes), keys (R, P, 2), asked, optimiser state): what a generation scores,
+    every run's population and its members' CPG-perturbation keys (fresh each generation), with
+    what `tell` needs of the asking."""
+    params, asked, opt = jax.vmap(optimizer(cfg).ask)(state.opt)  # n_genes: 10, or 15
     keys = jax.vmap(lambda k, g: jax.random.split(jax.random.fold_in(k, g), cfg.population))(
-        run_keys, state.ga.generation)
-    return params, keys
+        run_keys, _generation(state.opt))
+    return params, keys, asked, opt
+
+
+def generation_inputs(state: SearchState, cfg: GAConfig, run_keys: jax.Array):
+    """(params (R, P, n_genes), keys (R, P, 2)): what the next generation scores."""
+    return ask(state, cfg, run_keys)[:2]
 
 
 def history_rows(generation: jax.Array, fit: Fitness) -> jax.Array:
@@ -93,40 +114,43 @@ def make_generation(cfg: GAConfig, objective: Objective, seeds: tuple):
     compiled program (a resumed or repeated run compiles nothing)."""
     run_keys = eval_keys(seeds)
 
+    opt = optimizer(cfg)
+
     def generation(state: SearchState):
-        params, keys = generation_inputs(state, cfg, run_keys)
+        params, keys, asked, asked_state = ask(state, cfg, run_keys)
         fit = objective(params, keys)
         f = jnp.where(jnp.isfinite(fit.f), fit.f, jnp.inf)  # NaN ranks last and is never best
         fit = fit._replace(f=f)
-        rows = history_rows(state.ga.generation, fit)
-        nxt = jax.vmap(lambda s, fi: ga.tell(s, fi, cfg))(state.ga, f)
-        improved = nxt.best_f < state.ga.best_f
+        rows = history_rows(_generation(state.opt), fit)
+        nxt = jax.vmap(opt.tell)(asked_state, asked, f)
+        improved = jax.vmap(opt.best)(nxt)[1] < jax.vmap(opt.best)(state.opt)[1]
         col = {k: i for i, k in enumerate(HISTORY_FIELDS)}  # the generation's best V and P
         new = SearchState(
             nxt,
             jnp.where(improved, rows[:, col["best_V"]], state.best_V),
             jnp.where(improved, rows[:, col["best_P"]], state.best_P),
-            jnp.where(improved, state.ga.generation, state.best_generation),
+            jnp.where(improved, _generation(state.opt), state.best_generation),
         )
         return new, rows
 
     return jax.jit(generation)
 
 
-def to_tree(state: SearchState, history: np.ndarray) -> dict:
-    """A flat dict of arrays for the checkpoint (no NamedTuples: any reader can restore it)."""
-    g = state.ga
-    return {"key": g.key, "genomes": g.genomes, "generation": g.generation,
-            "best_genome": g.best_genome, "best_f": g.best_f, "best_V": state.best_V,
-            "best_P": state.best_P, "best_generation": state.best_generation, "history": history}
+RECORD_KEYS = ("best_V", "best_P", "best_generation")
 
 
-def from_tree(tree: dict) -> tuple[SearchState, np.ndarray]:
-    a = {k: jnp.asarray(v) for k, v in tree.items() if k != "history"}
-    state = SearchState(
-        ga.GAState(a["key"], a["genomes"].astype(bool), a["generation"], a["best_genome"].astype(bool),
-                   a["best_f"]),
-        a["best_V"], a["best_P"], a["best_generation"])
+def to_tree(state: SearchState, history: np.ndarray, cfg: GAConfig) -> dict:
+    """A flat dict of arrays for the checkpoint (no NamedTuples: any reader can restore it): the
+    optimiser's own keys (for the GA: key, genomes, generation, best_genome, best_f), the best's
+    V, P and generation, and the history."""
+    return {**optimizer(cfg).to_tree(state.opt), "best_V": state.best_V, "best_P": state.best_P,
+            "best_generation": state.best_generation, "history": history}
+
+
+def from_tree(tree: dict, cfg: GAConfig) -> tuple[SearchState, np.ndarray]:
+    """The state and history of a checkpoint written by `to_tree` under the same `cfg`."""
+    opt = optimizer(cfg).from_tree({k: v for k, v in tree.items() if k not in RECORD_KEYS + ("history",)})
+    state = SearchState(opt, *(jnp.asarray(tree[k]) for k in RECORD_KEYS))
     return state, np.asarray(tree["history"], np.float32)
 
 

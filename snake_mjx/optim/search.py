@@ -118,7 +118,7 @@ class Search:
         if restored is None:
             state, history = engine.init(self.seeds, cfg.ga), np.zeros((len(self.seeds), 0, 7), np.float32)
         else:
-            state, history = engine.from_tree(restored[1])
+            state, history = engine.from_tree(restored[1], cfg.ga)
             self.log(f"resuming {out} from checkpoint at generation {restored[0]}")
         # Commit to the devices: jit keys its cache on placement, so an uncommitted first state
         # would compile the generation twice (once for it, once for its successors).
@@ -126,7 +126,7 @@ class Search:
         write_atomic(out / "config.toml", dumps(cfg))
         objective = self.objective or engine.rollout_objective(cfg)
         step = engine.make_generation(cfg.ga, objective, tuple(self.seeds))
-        done = int(np.asarray(state.ga.generation)[0])
+        done = int(np.asarray(engine.generation(state))[0])
         total = cfg.ga.generations
         devices = jax.devices()
         where = f"{devices[0]}" + (f" and {len(devices) - 1} more devices" if len(devices) > 1 else "")
@@ -134,7 +134,8 @@ class Search:
         solve = (f", Newton loop {runs.solver_loop}, line search {runs.line_search}, "
                  f"Schur solve {runs.schur_solve}"
                  if cfg.sim.uses_arrow() else "")
-        self.log(f"search: {len(self.seeds)} run(s) x {cfg.ga.population} individuals on the "
+        self.log(f"search ({cfg.ga.optimizer}): {len(self.seeds)} run(s) x {cfg.ga.population} "
+                 f"individuals on the "
                  f"{cfg.floor.kind} floor, T = {cfg.objective.duration:g} s, generations "
                  f"{done}/{total}, on {where}{solve}")
         # A signal only sets a flag (an exception raised inside a running XLA computation, e.g.
@@ -158,7 +159,7 @@ class Search:
                 self._progress(done, total, rows, times)
                 self._write(state, history)
                 if done % cfg.run.checkpoint_every == 0 or done == total:
-                    ckpt.save(done, engine.to_tree(state, history))
+                    ckpt.save(done, engine.to_tree(state, history, cfg.ga))
                 if stop:
                     raise Interrupted(stop[0])
         except Interrupted as e:
@@ -166,7 +167,7 @@ class Search:
             if done == 0:
                 self.log("interrupted before the first generation finished: nothing to keep")
             else:
-                ckpt.save(done, engine.to_tree(state, history))
+                ckpt.save(done, engine.to_tree(state, history, cfg.ga))
                 self.log(f"interrupted: checkpoint at generation {done} in {ckpt.directory}; "
                          f"re-run the same command (or add --resume) to continue")
         finally:
@@ -190,23 +191,23 @@ class Search:
     def _write(self, state, history: np.ndarray) -> None:
         import jax
 
-        from snake_mjx.optim import ga
+        from snake_mjx.optim import engine
 
         if jax.process_index() != 0:  # multi-host: the GA state is the same everywhere; one writes
             return
 
-        params = np.asarray(ga.params_of(state.ga.best_genome, self.cfg.ga))
+        params, best_f = (np.asarray(x) for x in engine.best_params(state, self.cfg.ga))
         for i, d in enumerate(run_dirs(self.out, self.names)):
             write_atomic(d / "history.csv", history_csv(history[i]))
-            rec = best_record(params[i], state.ga.best_f[i], state.best_V[i], state.best_P[i],
+            rec = best_record(params[i], best_f[i], state.best_V[i], state.best_P[i],
                               state.best_generation[i], seed=self.seeds[i], floor=self.cfg.floor.kind)
             write_atomic(d / "best.json", json.dumps(rec, indent=2) + "\n")
 
     def _finish(self, state, history: np.ndarray) -> None:
         if self.report is not None:
-            from snake_mjx.optim import ga
+            from snake_mjx.optim import engine
 
-            self.report(self, np.asarray(ga.params_of(state.ga.best_genome, self.cfg.ga)), history)
+            self.report(self, np.asarray(engine.best_params(state, self.cfg.ga)[0]), history)
         self.log(f"wrote {self.out}")
 
 

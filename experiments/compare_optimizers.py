@@ -1,0 +1,143 @@
+"""The paper's GA against evosax strategies on the soft floor, at one budget of rollouts.
+
+    python experiments/compare_optimizers.py search [--optimizers ga,cma_es,snes] [--generations 10]
+    python experiments/compare_optimizers.py rescore [--runs 20]
+
+`search` runs, one optimiser after another in this process, `--seeds` independent searches of
+each (side by side in one device batch, `snake_mjx.search --runs`), all with the same
+population and generations, so every optimiser gets the same number of rollouts. The searches
+run at dt 8 ms (`sim.timestep = 0.008`, the speed lever whose fidelity cost docs/performance.md
+measures); each keeps its history, best.json, config and checkpoints in
+experiments/results/optimizers_soft/<optimizer>/run_<seed>/ and resumes when re-run, so a search
+cut off by a time limit continues in the next call. timing.csv records each generation's wall
+time (the first generation of a process includes its compile, and is flagged).
+
+`rescore` re-runs every search's best with the package defaults (dt 2 ms, every contact) from
+`--runs` perturbed initial CPG states, all in one batch, and writes rescored.json: a search's
+own best f is its luckiest draw at dt 8 ms, the re-scored median is what it found.
+`make figures` turns both into docs/results.md's optimiser table and figure.
+"""
+
+from __future__ import annotations
+
+import snake_mjx  # noqa: F401  (XLA flags before jax)
+
+import argparse
+import csv
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from snake_mjx.config import FloorConfig, GAConfig, ObjectiveConfig, RunConfig, SearchConfig, SimConfig
+from snake_mjx.control.params import load_params, params_to_dict
+
+RESULTS = Path(__file__).resolve().parent / "results" / "optimizers_soft"
+SEARCH_TIMESTEP = 0.008
+
+
+def search_config(optimizer: str, generations: int, population: int, seeds: int,
+                  duration: float) -> SearchConfig:
+    """Every optimiser's search: the soft floor at T = `duration`, dt 8 ms, feedback on."""
+    return SearchConfig(
+        floor=FloorConfig(kind="soft"), sim=SimConfig(timestep=SEARCH_TIMESTEP),
+        objective=ObjectiveConfig(duration=duration),
+        ga=GAConfig(optimizer=optimizer, population=population, generations=generations,
+                    truncation_rank=max(1, population // 2)),
+        run=RunConfig(seed=0, runs=seeds, checkpoint_every=1, keep_checkpoints=2))
+
+
+def search(a) -> int:
+    import jax
+
+    from snake_mjx.optim.search import Search
+
+    for name in a.optimizers.split(","):
+        cfg = search_config(name, a.generations, a.population, a.seeds, a.duration)
+        out = a.out / name
+        out.mkdir(parents=True, exist_ok=True)
+        timing = out / "timing.csv"
+        new = not timing.exists()
+        first = [True]
+        last = [time.perf_counter()]
+
+        def log(msg: str, timing=timing, first=first, last=last) -> None:
+            print(msg, flush=True)
+            if msg.startswith("gen ") or msg.startswith("run_0 gen "):  # one line per generation
+                now = time.perf_counter()
+                generation = int(msg.split("gen")[1].split("/")[0])
+                with open(timing, "a", newline="") as f:
+                    csv.writer(f).writerow([generation, f"{now - last[0]:.3f}", int(first[0]),
+                                            jax.devices()[0].device_kind])
+                first[0], last[0] = False, now
+
+        if new:
+            timing.write_text("generation,seconds,includes_compile,device\n")
+        last[0] = time.perf_counter()
+        code = Search(cfg, out, log=log).run()
+        if code:
+            return code
+    return 0
+
+
+def rescore(a) -> int:
+    import jax
+    import jax.numpy as jnp
+
+    from snake_mjx.optim.engine import flat_population
+    from snake_mjx.physics.floor import floor_set
+
+    bests = sorted(a.out.glob("*/run_*/best.json"))
+    if not bests:
+        print(f"error: no searches in {a.out} (run the search step first)", file=sys.stderr)
+        return 2
+    cfg = SearchConfig(floor=FloorConfig(kind="soft"), objective=ObjectiveConfig(duration=a.duration))
+    params = np.stack([load_params(b) for b in bests])
+    population = flat_population(cfg.model, cfg.cpg, cfg.objective, True)
+    n = len(bests) * a.runs
+    batch = jnp.asarray(np.repeat(params, a.runs, axis=0))
+    keys = jnp.tile(jax.random.split(jax.random.PRNGKey(2024), a.runs), (len(bests), 1))
+    floors = jax.tree.map(lambda x: jnp.broadcast_to(x, (n,)), floor_set(cfg.floor, cfg.robot, (), ()))
+    t0 = time.perf_counter()
+    s = jax.device_get(population(batch, keys, floors))
+    seconds = time.perf_counter() - t0
+    rows = []
+    for i, b in enumerate(bests):
+        sl = slice(i * a.runs, (i + 1) * a.runs)
+        rec = json.loads(b.read_text())
+        rows.append({"optimizer": b.parent.parent.name, "run": b.parent.name,
+                     "search_f": rec["f"], "generation": rec["generation"],
+                     "params": params_to_dict(params[i]),
+                     "f": [float(x) for x in s.f[sl]], "V": [float(x) for x in s.V[sl]],
+                     "P": [float(x) for x in s.P[sl]],
+                     "diverged": [bool(x) for x in s.diverged[sl]]})
+    out = {"duration": a.duration, "runs": a.runs, "timestep": cfg.sim.timestep,
+           "device": str(jax.devices()[0].device_kind), "seconds": seconds, "bests": rows}
+    (a.out / "rescored.json").write_text(json.dumps(out, indent=2) + "\n")
+    print(f"{n} rollouts of {a.duration:g} s in {seconds:.1f} s on {out['device']}")
+    for r in rows:
+        f = np.asarray(r["f"])
+        print(f"{r['optimizer']:11} {r['run']:6} search f {r['search_f']:10.1f}  re-scored median "
+              f"{np.median(f):10.1f}  (IQR {np.percentile(f, 25):.1f}-{np.percentile(f, 75):.1f})")
+    print(f"wrote {a.out / 'rescored.json'}")
+    return 0
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("step", choices=("search", "rescore"))
+    p.add_argument("--optimizers", default="ga,cma_es,snes")
+    p.add_argument("--generations", type=int, default=10)
+    p.add_argument("--population", type=int, default=64)
+    p.add_argument("--seeds", type=int, default=3)
+    p.add_argument("--duration", type=float, default=30.0)
+    p.add_argument("--runs", type=int, default=20, help="rescore: runs per best")
+    p.add_argument("--out", type=Path, default=RESULTS)
+    a = p.parse_args(argv)
+    return search(a) if a.step == "search" else rescore(a)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
