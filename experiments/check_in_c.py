@@ -1,7 +1,7 @@
 """A validation condition on the hard floor re-run in plain MuJoCo (C), float64 CPG, same keys.
 
 Answers "is what MJX did with these parameters a property of the model or of MJX?": the same
-robot, servo, settle, sensors and CPG equations (`reference.cpg_rollout_c`), started from the
+robot, servo, settle, sensors and CPG equations (`rollout.reference.cpg_rollout_c`), started from the
 same seeded CPG perturbations as `validate.py` (PRNGKey(2023) split into --runs), and, beside
 each run, the MJX row of experiments/results/validation.csv when there is one. Prints per run the
 displacement |d|, V, P and f, and, over the run's last second, the largest joint angle and the
@@ -65,7 +65,8 @@ def main(argv=None) -> int:
     from snake_mjx.viz import plots
     from snake_mjx.config import CPGConfig, ModelConfig, ObjectiveConfig
     from snake_mjx.rollout.objective import power, score
-    from snake_mjx.physics.reference import Diverged, cpg_rollout_c
+    from snake_mjx.physics.reference import Diverged
+    from snake_mjx.rollout.reference import cpg_rollout_c
     from snake_mjx.physics.sim import Simulator
 
     cfg = ModelConfig(floor=FloorConfig(kind="hard", condim=a.condim, rolling_friction=a.rolling_friction))

@@ -28,7 +28,8 @@ import numpy as np
 
 from snake_mjx.config import CPGConfig, FloorConfig, ModelConfig, ObjectiveConfig, SimConfig
 from snake_mjx.control.params import load_params
-from snake_mjx.physics.reference import cpg_rollout_c, planar_path_length, planar_separation
+from snake_mjx.physics.reference import planar_path_length, planar_separation
+from snake_mjx.rollout.reference import cpg_rollout_c
 from snake_mjx.rollout.loop import Rollout
 from snake_mjx.physics.sim import Simulator
 

@@ -8,7 +8,8 @@ import pytest
 
 from snake_mjx.config import CPGConfig, FloorConfig, ModelConfig, ObjectiveConfig, SimConfig
 from snake_mjx.optim.ga import GENE_HIGH, GENE_LOW
-from snake_mjx.physics.reference import Diverged, cpg_rollout_c, planar_path_length, planar_separation, servo_step_c
+from snake_mjx.physics.reference import Diverged, planar_path_length, planar_separation, servo_step_c
+from snake_mjx.rollout.reference import cpg_rollout_c
 from snake_mjx.rollout.loop import Rollout
 from snake_mjx.physics.sim import Simulator
 from conftest import SHORT_ROBOT

@@ -11,6 +11,7 @@ the state it starts from: resuming from a checkpoint repeats the uninterrupted r
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 from typing import Any, Callable, NamedTuple, Optional
 
@@ -106,12 +107,17 @@ def history_rows(generation: jax.Array, fit: Fitness) -> jax.Array:
                       take(fit.V), take(fit.P), jnp.sum(~ok, 1).astype(jnp.float32)], axis=1)
 
 
-@functools.lru_cache(maxsize=16)
 def make_generation(cfg: GAConfig, objective: Objective, seeds: tuple):
     """Jitted `state -> (next state, history rows (R, k))`: one generation of every run.
 
     Cached on its (hashable) arguments, so searches of one config in one process share the
-    compiled program (a resumed or repeated run compiles nothing)."""
+    compiled program (a resumed or repeated run compiles nothing); how many generations a search
+    runs is not part of the program, so a search continued with more shares it too."""
+    return _make_generation(dataclasses.replace(cfg, generations=1), objective, tuple(seeds))
+
+
+@functools.lru_cache(maxsize=16)
+def _make_generation(cfg: GAConfig, objective: Objective, seeds: tuple):
     run_keys = eval_keys(seeds)
 
     opt = optimizer(cfg)

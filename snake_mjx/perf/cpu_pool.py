@@ -32,7 +32,7 @@ def _c_rollout_worker(args) -> float:
 
     from snake_mjx.config import CPGConfig
     from snake_mjx.control.params import load_params
-    from snake_mjx.physics.reference import cpg_rollout_c
+    from snake_mjx.rollout.reference import cpg_rollout_c
 
     jax.config.update("jax_platforms", "cpu")
     cfg, m, lay = c_model(floor)

@@ -139,34 +139,3 @@ def run_targets_c(cfg: ModelConfig, targets, **extent):
         com.append(d.xipos[lay.link_body].T @ mass / mass.sum())
         tac.append(tactile_c(m, d, lay))
     return np.array(com), np.array(tac), m, d, lay
-
-
-def cpg_rollout_c(cfg: ModelConfig, m: mujoco.MjModel, layout: Layout, params, key, cpg_cfg,
-                  n_settle: int, n_steps: int, feedback: bool = True, on_step=None):
-    """The rollout of `rollout.Rollout.single` in plain MuJoCo: same settle, sensors, CPG
-    equations (`snake_mjx.control.cpg` run on numpy, float64), servo and power. Returns (com per
-    step, applied torque per step, com after settling); `on_step(d)`, if given, sees the data
-    after each step."""
-    import jax
-
-    from snake_mjx.control import cpg
-
-    net = cpg.network(np.asarray(params, np.float64), layout.n_joints, cpg_cfg)
-    dt = cfg.sim.timestep
-    d = mujoco.MjData(m)
-    for _ in range(n_settle):
-        servo_step_c(cfg, layout, m, d, np.zeros(layout.n_joints))
-    mass = m.body_mass[layout.link_body]
-    com0 = d.xipos[layout.link_body].T @ mass / mass.sum()
-    state = jax.tree.map(lambda x: np.asarray(x, np.float64), cpg.init_state(key, layout.n_joints + 1, cpg_cfg))
-    state = cpg.CPGState(*state)
-    coms, torques = [], []
-    for _ in range(n_steps):
-        feed = cpg.feedback_input(net, tactile_c(m, d, layout), feedback)
-        state = cpg.rk4_step(state, net, feed, dt)
-        servo_step_c(cfg, layout, m, d, cpg.joint_targets(state))
-        coms.append(d.xipos[layout.link_body].T @ mass / mass.sum())
-        torques.append(-d.qfrc_constraint[layout.servo_ref_dof])
-        if on_step is not None:
-            on_step(d)
-    return np.array(coms), np.array(torques), com0
