@@ -12,7 +12,17 @@ $(VENV)/.installed: pyproject.toml requirements-lock.txt
 	$(PY) -m pip install -q --no-deps -e .
 	touch $@
 
-install: $(VENV)/.installed render-deps
+# GPU=cuda12 adds JAX's CUDA plugin (requirements-cuda12.txt) on top of the CPU lock.
+GPU ?=
+ifneq ($(GPU),)
+INSTALLED_GPU := $(VENV)/.installed-$(GPU)
+endif
+
+$(VENV)/.installed-%: requirements-%.txt $(VENV)/.installed
+	$(PY) -m pip install -q -r $<
+	touch $@
+
+install: $(VENV)/.installed $(INSTALLED_GPU) render-deps
 
 # MuJoCo's offscreen renderer needs OpenGL without a display: EGL (GPU drivers) or OSMesa. On
 # Debian/Ubuntu without either, install OSMesa (as root; prints what to do otherwise).
@@ -36,7 +46,8 @@ bench: install
 search: install
 	$(PY) -m snake_mjx.search $(ARGS)
 
-# Every figure and table of docs/results.md from the committed results (no GPU needed).
+# Every generated table and figure of the docs (results, performance, configuration) from the
+# committed results, no GPU needed.
 figures: install
 	$(PY) experiments/figures.py
 	$(PY) experiments/performance_tables.py
