@@ -1,5 +1,5 @@
 """perf.gate.TimingGate: benchmark processes sharing one GPU compile side by side but never time at
-once (docs/benchmarks.md, session 9). No jax work: processes sleep inside their timed regions."""
+once (docs/performance.md). No jax work: processes sleep inside their timed regions."""
 
 import multiprocessing as mp
 import time

@@ -1,6 +1,5 @@
 """The Matsuoka oscillator and network (Eq. 9) behave as the theory says."""
 
-
 import jax
 import jax.numpy as jnp
 import numpy as np

@@ -1,4 +1,4 @@
-"""Issue 3: `python -m snake_mjx.evaluate` end to end (tiny horizon) and its input errors."""
+"""`python -m snake_mjx.evaluate` end to end (tiny horizon) and its input errors."""
 
 import json
 import subprocess

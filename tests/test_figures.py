@@ -1,4 +1,4 @@
-"""`make figures` (issue 5): every figure and table of docs/results.md from result files alone."""
+"""`make figures`: every figure and table of docs/results.md from result files alone."""
 
 from __future__ import annotations
 
@@ -50,7 +50,7 @@ def make_fixture(results: Path, rng) -> dict:
              "paper beta'", "before search"]
     write_validation(results, [[n, "'" not in n, floor, r, rng.uniform(100, 900), 0.02, 3.0, 0.6, False]
                                for n in names for floor in ("soft", "hard") for r in range(3)])
-    # issue 6: a search sweep, a robust gait and alpha over two soft floors and the hard one
+    # a search sweep, a robust gait and alpha over two soft floors and the hard one
     floors = [("soft", "1000", "1"), ("soft", "100000", "1"), ("hard", "", "1")]
     for name, extra in (("sweep_search", "generations"), ("sweep_eval_robust", "f_std"),
                         ("sweep_cpu_eval_alpha", "f_std")):

@@ -1,4 +1,4 @@
-"""Issue 4, show 1-2 and 4: the GA operators (Sec. 4.2) and a run on a cheap known problem."""
+"""The GA operators (Sec. 4.2) and a run on a cheap known problem."""
 
 import jax
 import jax.numpy as jnp

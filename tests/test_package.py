@@ -23,7 +23,7 @@ def precision_in_fresh_process(**env) -> str:
 
 def test_matmul_precision_is_full_float32_unless_the_user_sets_it():
     """TensorFloat-32 products (JAX's GPU default) made the hard-floor search diverge on an
-    H100 (docs/benchmarks.md); CPU is float32 anyway, so this checks the setting, not its effect."""
+    H100 (docs/design.md); CPU is float32 anyway, so this checks the setting, not its effect."""
     if "JAX_DEFAULT_MATMUL_PRECISION" not in os.environ:
         assert jax.config.jax_default_matmul_precision == "highest"
     assert precision_in_fresh_process() == "highest"

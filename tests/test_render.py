@@ -1,4 +1,4 @@
-"""Video and plots of a gait (issue 7), on the hard floor, 1 s, CPU."""
+"""Video and plots of a gait, on the hard floor, 1 s, CPU."""
 
 from __future__ import annotations
 
@@ -24,7 +24,7 @@ def gait():
     # (Rollout.snapshots) and Rollout.single's then give the same bits, and the plot test below
     # can ask the render's trace to be the rollout's own. The arrow step's float round-off differs
     # between the two programs from the first step (1.5e-7 m), and the hard floor's chaos grows
-    # that to 2 cm of a link's position in 1 s (f 772.7 against 772.3; session 42, CPU).
+    # that to 2 cm of a link's position in 1 s (f 772.7 against 772.3 on a CPU).
     cfg = dataclasses.replace(SearchConfig(), objective=ObjectiveConfig(duration=1.0),
                               sim=SimConfig(newton_hessian="dense"))
     params = load_params(PARAMS)

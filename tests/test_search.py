@@ -1,4 +1,4 @@
-"""The search loop and CLI (issue 4): exact resume, interrupts, NaN individuals, bad input.
+"""The search loop and CLI : exact resume, interrupts, NaN individuals, bad input.
 
 The loop tests use a cheap known objective (distance of the decoded parameters to a target), so
 they test the GA state handling and not the physics; the CLI test at the end runs the real
@@ -218,7 +218,7 @@ def test_resume_without_a_search_is_an_error(tmp_path, capsys):
 
 
 def test_first_log_line_names_the_solver_choices_that_run(tmp_path):
-    """On either floor (both run the arrow solve since session 42) the search says which Newton
+    """On either floor (both run the arrow solve) the search says which Newton
     loop and line search its "auto" defaults became on this backend (MJX's own on the CPU) and
     how the Schur complement is solved; with MJX's own step there is no arrow solve to name."""
     import dataclasses
@@ -256,7 +256,7 @@ def test_corrupt_checkpoint_falls_back_to_the_previous(tmp_path):
 def test_cli_end_to_end_on_the_hard_floor(tmp_path):
     """The real rollout: every output file is written, and re-running continues the search."""
     out = tmp_path / "cli"
-    # the session's compilation cache (conftest.py): the second run compiles nothing, and the
+    # the test run's compilation cache (conftest.py): the second run compiles nothing, and the
     # top view's traced rollout is the same program as tests/test_render.py's reference rollout
     env = dict(os.environ)
     def cmd(generations, *extra):

@@ -1,4 +1,4 @@
-"""Floor sweeps and the robust objective (issue 6): floors are a batch axis, no recompiles."""
+"""Floor sweeps and the robust objective: floors are a batch axis, no recompiles."""
 
 from __future__ import annotations
 

@@ -185,7 +185,8 @@ class SimConfig:
     solver: str = "Newton"
     iterations: int = 4  # solver iterations per physics step (MuJoCo's opt.iterations)
     ls_iterations: int = 6  # line-search steps per iteration (MuJoCo's opt.ls_iterations)
-    # dimensionless; never met in float32: every step runs all iterations (no jumps)
+    # dimensionless; rarely met in float32: in motion the iteration cap binds in most steps
+    # (docs/design.md, "Timestep, solver, precision")
     tolerance: float = 1e-10
     cone: str = "pyramidal"  # friction cone: MuJoCo's default; the arrow solve needs it
     # How Newton solves for its search direction: "arrow" runs MJX's Newton iterates with the
@@ -200,7 +201,7 @@ class SimConfig:
     # How the arrow solve's loops are traced (newton.solve): "while" as MJX (a while loop over the
     # Newton iterations, a scan over each line search's zoom steps); "unrolled_linesearch" and
     # "unrolled" trace those loops as straight-line masked copies: the same iterates, a loop-free
-    # program for XLA to fuse (faster on the GPU, slower on the CPU, docs/benchmarks.md). "auto"
+    # program for XLA to fuse (faster on the GPU, slower on the CPU, docs/performance.md). "auto"
     # is the backend's fastest (AUTO_SOLVE: unrolled on the GPU, while elsewhere), chosen when a
     # Simulator is built (`resolved`). Runs saved under schema version 2 or older ran "while".
     solver_loop: str = "auto"
@@ -378,7 +379,7 @@ class RunConfig:
     feedback: bool = True  # tactile feedback on (Eq. 2); off gives the paper's alpha'/beta'
     checkpoint_every: int = 5  # generations between orbax checkpoints (and one at the end)
     keep_checkpoints: int = 3  # the last k are kept; an unreadable one falls back to the previous
-    # Robust objective (issue 6): score every individual on several floors at once. Young's
+    # Robust objective: score every individual on several floors at once. Young's
     # moduli (Pa, soft floor only) and frictions; an empty list keeps [floor]'s single value,
     # two non-empty lists pair up element by element.
     floor_E: tuple = ()

@@ -1,4 +1,4 @@
-"""The batch axis over every device: `shard_map` with padding, and multi-host start-up (issue 8).
+"""The batch axis over every device: `shard_map` with padding, and multi-host start-up.
 
 `over_devices(fn)` wraps a batched function `fn(*args) -> outputs` (every leaf with the batch
 as its leading axis) so that each device runs `fn` on its slice: the batch is padded to a

@@ -1,5 +1,5 @@
 """Closed-loop rollouts: CPG, servos, floor and sensors stepped together over T (`loop`), the
-objective f = A/V + B P of Eqs. 10-12 (`objective`), and batched evaluation of parameter sets
+objective f = A/V + B P of Eqs. 4-8 (`objective`), and batched evaluation of parameter sets
 (`evaluate`)."""
 
 from snake_mjx.rollout.loop import Rollout  # noqa: F401
