@@ -3,9 +3,9 @@
     python experiments/compare_optimizers.py search [--optimizers ga,cma_es,snes] [--generations 10]
     python experiments/compare_optimizers.py rescore [--runs 20]
 
-`search` runs, one optimiser after another in this process, `--seeds` independent searches of
-each (side by side in one device batch, `snake_mjx.search --runs`), all with the same
-population and generations, so every optimiser gets the same number of rollouts. The searches
+`search` runs `--seeds` independent searches of each optimiser (side by side in one device
+batch, `snake_mjx.search --runs`), all with the same population, taking turns of `--round`
+generations, so that whenever it stops every optimiser has had the same number of rollouts. The searches
 run at dt 8 ms (`sim.timestep = 0.008`, the speed lever whose fidelity cost docs/performance.md
 measures); each keeps its history, best.json, config and checkpoints in
 experiments/results/optimizers_soft/<optimizer>/run_<seed>/ and resumes when re-run, so a search
@@ -50,36 +50,68 @@ def search_config(optimizer: str, generations: int, population: int, seeds: int,
 
 
 def search(a) -> int:
+    """Every optimiser `--round` generations at a time, in turn, up to `--generations`: the
+    optimisers always have the same number of generations (so of rollouts) when this stops, at
+    the end or when the next round would not finish within `--deadline` s of the start. Each
+    optimiser's generation compiles once in the process; its later rounds compile nothing."""
     import jax
 
     from snake_mjx.optim.search import Search
 
-    for name in a.optimizers.split(","):
-        cfg = search_config(name, a.generations, a.population, a.seeds, a.duration)
-        out = a.out / name
-        out.mkdir(parents=True, exist_ok=True)
-        timing = out / "timing.csv"
-        new = not timing.exists()
-        first = [True]
-        last = [time.perf_counter()]
-
-        def log(msg: str, timing=timing, first=first, last=last) -> None:
-            print(msg, flush=True)
-            if msg.startswith("gen ") or msg.startswith("run_0 gen "):  # one line per generation
-                now = time.perf_counter()
-                generation = int(msg.split("gen")[1].split("/")[0])
-                with open(timing, "a", newline="") as f:
-                    csv.writer(f).writerow([generation, f"{now - last[0]:.3f}", int(first[0]),
-                                            jax.devices()[0].device_kind])
-                first[0], last[0] = False, now
-
-        if new:
-            timing.write_text("generation,seconds,includes_compile,device\n")
-        last[0] = time.perf_counter()
-        code = Search(cfg, out, log=log).run()
-        if code:
-            return code
+    t_start = time.perf_counter()
+    names = a.optimizers.split(",")
+    done = {name: _generations_done(a.out / name) for name in names}
+    target = min(done.values())
+    last_round = 0.0
+    while target < a.generations:
+        target = min(target + a.round, a.generations)
+        if time.perf_counter() - t_start + last_round > a.deadline:
+            print(f"stopping before the round to {target} generations: {a.deadline:g} s deadline",
+                  flush=True)
+            break
+        t_round = time.perf_counter()
+        for name in names:
+            if done[name] >= target:
+                continue
+            cfg = search_config(name, target, a.population, a.seeds, a.duration)
+            code = Search(cfg, a.out / name, log=_timing_log(a.out / name, jax)).run()
+            if code:
+                return code
+            done[name] = target
+        last_round = time.perf_counter() - t_round
+    print(f"generations: {done}", flush=True)
     return 0
+
+
+def _generations_done(out: Path) -> int:
+    h = out / "run_0" / "history.csv"
+    return len(h.read_text().splitlines()) - 1 if h.exists() else 0
+
+
+def _timing_log(out: Path, jax):
+    """A Search log that prints and appends each generation's wall time to out/timing.csv (the
+    first generation a process runs of an optimiser includes its compile, and says so)."""
+    out.mkdir(parents=True, exist_ok=True)
+    timing = out / "timing.csv"
+    if not timing.exists():
+        timing.write_text("generation,seconds,includes_compile,device\n")
+    state = {"last": time.perf_counter(), "first": str(out) not in _COMPILED}
+    _COMPILED.add(str(out))
+
+    def log(msg: str) -> None:
+        print(msg, flush=True)
+        if msg.startswith("gen ") or msg.startswith("run_0 gen "):  # one line per generation
+            now = time.perf_counter()
+            generation = int(msg.split("gen")[1].split("/")[0])
+            with open(timing, "a", newline="") as f:
+                csv.writer(f).writerow([generation, f"{now - state['last']:.3f}", int(state["first"]),
+                                        jax.devices()[0].device_kind])
+            state["first"], state["last"] = False, now
+
+    return log
+
+
+_COMPILED: set = set()  # optimisers whose generation this process has compiled
 
 
 def rescore(a) -> int:
@@ -127,16 +159,23 @@ def rescore(a) -> int:
 
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("step", choices=("search", "rescore"))
+    p.add_argument("step", choices=("search", "rescore", "both"))
     p.add_argument("--optimizers", default="ga,cma_es,snes")
-    p.add_argument("--generations", type=int, default=10)
+    p.add_argument("--generations", type=int, default=10, help="search: generations in all")
+    p.add_argument("--round", type=int, default=2, help="search: generations per optimiser per turn")
+    p.add_argument("--deadline", type=float, default=float("inf"),
+                   help="search: start no round that would end later than this many s")
     p.add_argument("--population", type=int, default=64)
     p.add_argument("--seeds", type=int, default=3)
     p.add_argument("--duration", type=float, default=30.0)
     p.add_argument("--runs", type=int, default=20, help="rescore: runs per best")
     p.add_argument("--out", type=Path, default=RESULTS)
     a = p.parse_args(argv)
-    return search(a) if a.step == "search" else rescore(a)
+    if a.step in ("search", "both"):
+        code = search(a)
+        if code:
+            return code
+    return rescore(a) if a.step in ("rescore", "both") else 0
 
 
 if __name__ == "__main__":

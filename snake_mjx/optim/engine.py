@@ -19,7 +19,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from snake_mjx.config import GAConfig, SearchConfig
+from snake_mjx.config import GAConfig, RunConfig, SearchConfig
 from snake_mjx.optim import ga
 from snake_mjx.optim.strategies import optimizer
 from snake_mjx.physics.floor import FloorParams
@@ -182,10 +182,14 @@ def aggregate_floors(f: jax.Array, how: str) -> jax.Array:
 
 def rollout_objective(cfg: SearchConfig, floors: Optional[FloorParams] = None,
                       aggregate: Optional[str] = None) -> Objective:
-    """See `_rollout_objective`; the same config and floors give the same (cached) function."""
+    """See `_rollout_objective`; the same model, objective and floors give the same (cached)
+    function, whatever the optimiser's and the run's bookkeeping settings (so a search continued
+    with more generations, or another optimiser in the same process, compiles no new rollout)."""
     key = None if floors is None else tuple(
         (tuple(np.shape(x)), tuple(np.asarray(x, np.float64).ravel().tolist())) for x in floors)
-    return _rollout_objective(cfg, key, aggregate)
+    run = dataclasses.replace(RunConfig(), floor_E=cfg.run.floor_E, floor_friction=cfg.run.floor_friction,
+                              feedback=cfg.run.feedback, aggregate=cfg.run.aggregate)
+    return _rollout_objective(dataclasses.replace(cfg, ga=GAConfig(), run=run), key, aggregate)
 
 
 @functools.lru_cache(maxsize=16)
