@@ -168,9 +168,17 @@ def test_config_file_round_trip_and_errors():
 def test_saved_config_from_before_a_new_field_keeps_its_old_value(key, old, new):
     """A run saved before `sim.newton_hessian` existed ran MJX's dense solve, and one saved before
     the solver choices became "auto" ran MJX's loops: each must resume with what it ran; a
-    hand-written config without the key gets the new default."""
-    old_text = "\n".join(line for line in dumps(SearchConfig()).splitlines() if not line.startswith(key))
+    hand-written config without the key gets the new default. Saved files of those versions
+    state no schema_version (version 1)."""
+    old_text = "\n".join(line for line in dumps(SearchConfig()).splitlines()
+                         if not line.startswith((key, "schema_version")))
     assert getattr(loads(old_text).sim, key) == old
+    # a file of the schema version that added the key, without it, is a hand edit: the default
+    from snake_mjx.config.files import ADDED_IN
+
+    added = next(v for v, keys in ADDED_IN.items() if ("sim", key) in keys)
+    same_version = old_text.replace("\n", f"\nschema_version = {added}\n", 1)
+    assert getattr(loads(same_version).sim, key) == new
     assert getattr(loads("[sim]\niterations = 4\n").sim, key) == new
     assert getattr(loads(dumps(SearchConfig())).sim, key) == new
 
@@ -232,7 +240,7 @@ def test_first_log_line_names_the_solver_choices_that_run(tmp_path):
     for k, (cfg, ending) in enumerate(((soft, arrow), (hard, arrow), (dense, "on cpu:0"))):
         messages = []
         assert Search(cfg, tmp_path / str(k), objective=quadratic, log=messages.append).run() == 0
-        assert messages[0].startswith(f"search: 1 run(s) x 16 individuals on the {cfg.floor.kind} floor")
+        assert messages[0].startswith(f"search (ga): 1 run(s) x 16 individuals on the {cfg.floor.kind} floor")
         assert messages[0].endswith(ending), messages[0]
 
 
