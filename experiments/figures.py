@@ -333,15 +333,19 @@ CLAIMS_SOFT_T30 = CLAIM1 + CLAIMS + [(1, "soft", "alpha T30", "before search"), 
 
 
 def claims_md(stats: dict, claims=CLAIMS) -> str:
-    """Each comparison of the claims with both tests: Welch's t on f (what a bar chart with
-    error bars suggests) and Mann-Whitney U (ranks: not swayed by one run standing still with
-    f = A/V in the millions). Two-sided p, n runs against n; comparisons without both
-    conditions in `stats` are left out."""
+    """Each comparison of the claims: the medians with 95% bootstrap intervals, Cliff's delta
+    (negative: the first tends to be smaller), Welch's t on f (what a bar chart with error bars
+    suggests), Mann-Whitney U (ranks: not swayed by one run standing still with f = A/V in the
+    millions), and the runs per condition a rank test would need to decide an effect of the
+    observed size (80% power at 5%, `snake_mjx.analysis.stats.runs_needed`). Two-sided p, n
+    runs against n; comparisons without both conditions in `stats` are left out."""
     from scipy import stats as st
 
-    head = ("| claim | floor | should be smaller | f (mean ± sd; median) | compared with | f (mean ± sd; median) "
-            "| smaller mean | smaller median | Welch p | Mann-Whitney p |\n"
-            "| ---: | --- | --- | ---: | --- | ---: | :---: | :---: | ---: | ---: |\n")
+    from snake_mjx.analysis.stats import compare
+
+    head = ("| claim | floor | should be smaller | f (mean; median [95% CI]) | compared with "
+            "| f (mean; median [95% CI]) | Cliff's delta | Welch p | Mann-Whitney p | runs needed |\n"
+            "| ---: | --- | --- | ---: | --- | ---: | ---: | ---: | ---: | ---: |\n")
     lines = []
     for claim, floor, mine, other in claims:
         a, b = stats.get((mine, floor)), stats.get((other, floor))
@@ -349,11 +353,11 @@ def claims_md(stats: dict, claims=CLAIMS) -> str:
             continue
         fa, fb = a["runs"]["f"], b["runs"]["f"]
         welch = st.ttest_ind(fa, fb, equal_var=False).pvalue
-        mw = st.mannwhitneyu(fa, fb, alternative="two-sided").pvalue
-        cell = lambda s: "{:.4g} ± {:.3g}; {:.4g}".format(*s["f"], s["median_f"])  # noqa: E731
-        yes = lambda c: "yes" if c else "**no**"  # noqa: E731
-        lines.append(f"| {claim} | {floor} | {mine} | {cell(a)} | {other} | {cell(b)} | {yes(a['f'][0] < b['f'][0])} "
-                     f"| {yes(a['median_f'] < b['median_f'])} | {welch:.2g} | {mw:.2g} |")
+        c = compare(fa, fb)
+        cell = lambda s, m: "{:.4g}; {:.4g} [{:.4g}, {:.4g}]".format(s["f"][0], *m)  # noqa: E731
+        need = "-" if c.runs_needed == float("inf") else f"{c.runs_needed:.0f}"
+        lines.append(f"| {claim} | {floor} | {mine} | {cell(a, c.median_a)} | {other} | {cell(b, c.median_b)} "
+                     f"| {c.delta:+.2f} | {welch:.2g} | {c.p:.2g} | {need} |")
     return head + "\n".join(lines)
 
 

@@ -122,12 +122,13 @@ def test_figures_regenerate_from_results_alone(tmp_path):
     assert "| alpha | 2000.5 ± 0.5 | 2000.5 | 2/2 |" in block and "| 3000.5 ± 0.5 | 3000.5 | 2/2 |" in block
     assert "alpha T30" not in block
     block = text.split("<!-- BEGIN generated:claims_T30 -->")[1].split("<!-- END")[0]
-    assert "| 2 | hard | beta | 1000 ± 0; 1000 | alpha | 3000 ± 0.5; 3000 | yes | yes |" in block
+    # medians with bootstrap intervals, Cliff's delta (every beta run below every alpha run)
+    assert "| 2 | hard | beta | 1000; 1000 [1000, 1000] | alpha | 3000; 3000 [3000, 3001] | -1.00 |" in block
     block = text.split("<!-- BEGIN generated:validation_soft_T30 -->")[1].split("<!-- END")[0]
     assert "f on hard" not in block and "| before search | 5010.0 ± 8.2 | 5010.0 | 3/3 |" in block
     assert "| alpha' |" not in block  # a condition without its file is left out
     block = text.split("<!-- BEGIN generated:claims_soft_T30 -->")[1].split("<!-- END")[0]
-    assert "| 1 | soft | alpha | 2010 ± 8.16; 2010 | before search | 5010 ± 8.16; 5010 | yes | yes |" in block
+    assert "| 1 | soft | alpha | 2010; 2010 [2000, 2020] | before search | 5010; 5010 [5000, 5020] | -1.00 |" in block
     assert "| 2 | soft | alpha |" in block and "| 3 |" not in block  # claim 3 needs alpha'
     # the C re-runs: the diverged run is counted and left out of the mean
     assert "| fixture gait | `check_in_c_fixture` | 30 | condim 6, rolling 0.001 m | 900, 901, diverged | 900.5 ± 0.5; 900.5 | 2/3 | 1 |" in text

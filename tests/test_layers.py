@@ -11,7 +11,7 @@ PACKAGE = Path(__file__).resolve().parents[1] / "snake_mjx"
 # rank of each layer; a module may import its own layer and lower ranks, and never a layer of
 # the same rank beside its own
 RANK = {"config": 0, "solver": 1, "physics": 2, "control": 2, "rollout": 3, "optim": 4,
-        "viz": 5, "perf": 5, "cli": 6}
+        "viz": 5, "perf": 5, "analysis": 5, "cli": 6}
 TOP = {"search", "evaluate", "sweep", "render", "bench", "cli"}  # command-line modules
 
 

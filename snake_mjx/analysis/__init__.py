@@ -1,0 +1,2 @@
+"""Reading results: the statistics that decide a comparison of two conditions from their runs
+(`stats`)."""
