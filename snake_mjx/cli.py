@@ -46,6 +46,8 @@ def add_config_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--duration", type=float, help="T in seconds (objective.duration)")
     p.add_argument("--seed", type=int, help="random seed (run.seed)")
     p.add_argument("--runs", type=int, help="independent runs side by side (run.runs)")
+    p.add_argument("--evaluations", type=int,
+                   help="draws per individual, f their mean (run.evaluations; default 1)")
     p.add_argument("--no-feedback", action="store_true", help="cut the tactile feedback (run.feedback)")
     p.add_argument("--internal-genes", action="store_true",
                    help="also search the CPG's beta, w_fe, tau, tau', u0 (ga.internal_genes)")
@@ -78,6 +80,7 @@ def resolve(a: argparse.Namespace, out: Optional[Path] = None, check: bool = Tru
         ("run", "aggregate", getattr(a, "aggregate", None)), ("ga", "population", a.population),
         ("ga", "generations", a.generations), ("objective", "duration", a.duration),
         ("run", "seed", a.seed), ("run", "runs", a.runs),
+        ("run", "evaluations", getattr(a, "evaluations", None)),
         ("run", "feedback", False if a.no_feedback else None),
         ("ga", "internal_genes", True if a.internal_genes else None),
         ("ga", "optimizer", getattr(a, "optimizer", None)),

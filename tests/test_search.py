@@ -284,3 +284,29 @@ def test_cli_end_to_end_on_the_hard_floor(tmp_path):
     assert r.returncode == 0, r.stderr[-2000:]
     assert "resuming" in r.stdout
     assert len((out / "history.csv").read_text().splitlines()) == 4
+
+
+def test_evaluations_score_each_individual_as_the_mean_of_k_draws(tmp_path):
+    """run.evaluations = k: an objective that is pure noise (f uniform in [1, 2] per draw) gives
+    a generation's best near 1 with one draw (the luckiest of 16) and near the mean 1.5 with 32
+    draws each; a draw that diverged makes the individual's f inf."""
+
+    def noise(params, keys):
+        f = 1.0 + jax.vmap(jax.vmap(jax.random.uniform))(keys)
+        return engine.Fitness(f, 1.0 / f, jnp.ones_like(f), jnp.zeros(f.shape, bool))
+
+    best = {}
+    for k in (1, 32):
+        cfg = dataclasses.replace(cfg_of(generations=2), run=RunConfig(evaluations=k))
+        assert run(cfg, tmp_path / str(k), objective=noise) == 0
+        best[k] = np.loadtxt(tmp_path / str(k) / "history.csv", delimiter=",", skiprows=1)[:, 1]
+    assert np.all(best[1] < 1.3) and np.all(np.abs(best[32] - 1.5) < 0.15)
+
+    def one_bad_draw(params, keys):
+        fit = noise(params, keys)
+        bad = jnp.zeros(fit.f.shape, bool).at[:, 0].set(True)  # draw 0 of individual 0 diverges
+        return fit._replace(f=jnp.where(bad, jnp.nan, fit.f), diverged=bad)
+
+    fit = engine.repeated(one_bad_draw, 4)(jnp.zeros((1, 3, 10)), jax.random.split(jax.random.PRNGKey(0), 3)[None])
+    assert not np.isfinite(fit.f[0, 0]) and bool(fit.diverged[0, 0])
+    assert np.all(np.isfinite(fit.f[0, 1:])) and not np.any(fit.diverged[0, 1:])

@@ -23,7 +23,7 @@ RESOLVED_HEADER = "# snake_mjx search configuration (every value resolved)"
 # saved before it ran with, so that an older run resumes as it ran. A saved config.toml states
 # its version (`schema_version`); one without it is version 1. CHANGELOG.md says what each
 # version changed in the defaults.
-SCHEMA_VERSION = 5
+SCHEMA_VERSION = 6
 ADDED_IN = {
     2: {("sim", "newton_hessian"): "dense"},  # the default became "arrow" (solver/newton.py)
     3: {("sim", "solver_loop"): "while",  # the defaults became "auto" (config.AUTO_SOLVE)
@@ -31,6 +31,7 @@ ADDED_IN = {
     4: {("sim", "schur_solve"): "cholesky"},  # the default became "auto" (fused on the GPU)
     5: {("ga", "optimizer"): "ga",  # evosax strategies (optim/strategies.py)
         ("ga", "std_init"): 1.0},
+    6: {("run", "evaluations"): 1},  # the mean of k draws per individual (optim/engine.py)
 }
 
 

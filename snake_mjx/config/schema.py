@@ -385,6 +385,11 @@ class RunConfig:
     floor_E: tuple = ()
     floor_friction: tuple = ()
     aggregate: str = "mean"  # f over those floors: "mean" or "max" (the worst case)
+    # Draws per individual and generation (ours): each individual is scored from this many
+    # perturbed initial CPG states and its f is their mean (inf if any diverged). One draw is
+    # the paper's; its best f is then its luckiest draw (the winner's curse, docs/results.md),
+    # and k draws cost k times the rollouts.
+    evaluations: int = 1
 
     def __post_init__(self):
         for name in ("floor_E", "floor_friction"):
@@ -399,6 +404,8 @@ class RunConfig:
             raise ValueError(f"aggregate must be 'mean' or 'max', got {self.aggregate!r}")
         if self.runs < 1:
             raise ValueError(f"runs must be at least 1, got {self.runs}")
+        if self.evaluations < 1:
+            raise ValueError(f"evaluations must be at least 1, got {self.evaluations}")
         if self.checkpoint_every < 1:
             raise ValueError(f"checkpoint_every must be at least 1, got {self.checkpoint_every}")
         if self.keep_checkpoints < 1:

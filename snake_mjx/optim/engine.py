@@ -107,6 +107,28 @@ def history_rows(generation: jax.Array, fit: Fitness) -> jax.Array:
                       take(fit.V), take(fit.P), jnp.sum(~ok, 1).astype(jnp.float32)], axis=1)
 
 
+@functools.lru_cache(maxsize=16)
+def repeated(objective: Objective, k: int) -> Objective:
+    """The objective of the mean of `k` draws: each individual scored with k keys split from its
+    own, f the mean of the k (inf when any diverged: `jnp.mean` of an inf), V and P the mean,
+    diverged if any was. k = 1 is `objective` itself. Cached, so that one search's generations
+    (and a resumed one in the same process) share one compiled program."""
+    if k == 1:
+        return objective
+
+    def mean_of_k(params, keys):
+        R, P, n = params.shape
+        many = jnp.broadcast_to(params[:, :, None], (R, P, k, n)).reshape(R, P * k, n)
+        subkeys = jax.vmap(jax.vmap(lambda key: jax.random.split(key, k)))(keys).reshape(R, P * k, -1)
+        fit = objective(many, subkeys)
+        shape = lambda x: x.reshape(R, P, k)  # noqa: E731
+        f = jnp.where(jnp.isfinite(shape(fit.f)), shape(fit.f), jnp.inf)
+        return Fitness(jnp.mean(f, -1), jnp.mean(shape(fit.V), -1), jnp.mean(shape(fit.P), -1),
+                       jnp.any(shape(fit.diverged), -1))
+
+    return mean_of_k
+
+
 def make_generation(cfg: GAConfig, objective: Objective, seeds: tuple):
     """Jitted `state -> (next state, history rows (R, k))`: one generation of every run.
 

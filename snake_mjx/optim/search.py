@@ -124,7 +124,7 @@ class Search:
         # would compile the generation twice (once for it, once for its successors).
         state = sharding.replicate(state)
         write_atomic(out / "config.toml", dumps(cfg))
-        objective = self.objective or engine.rollout_objective(cfg)
+        objective = engine.repeated(self.objective or engine.rollout_objective(cfg), cfg.run.evaluations)
         step = engine.make_generation(cfg.ga, objective, tuple(self.seeds))
         done = int(np.asarray(engine.generation(state))[0])
         total = cfg.ga.generations
