@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from snake_mjx.config import FloorConfig, ModelConfig, SimConfig
-from snake_mjx.physics.reference import planar_path_length, planar_separation, run_targets_c
+from snake_mjx.physics.reference import MOTION_FIELD, planar_path_length, planar_separation, run_targets_c
 from snake_mjx.control.scripted import sidewinding_targets
 from snake_mjx.physics.sim import ChunkRunner, Simulator
 
@@ -71,7 +71,7 @@ STEPS = 1000  # 2 s at dt = 2 ms
 
 
 def reference(cfg: ModelConfig, targets):
-    com, tac, *_ = run_targets_c(cfg, targets, x_range=(-1.0, 1.0), y_range=(-0.9, 0.5))
+    com, tac, *_ = run_targets_c(cfg, targets, **MOTION_FIELD)
     return com, tac
 
 

@@ -279,6 +279,34 @@ def cpu_md() -> str:
     return "\n".join(lines) + "\n\nFiles (docs/bench/): " + ", ".join(f"`{f}`" for f in files) + ".\n"
 
 
+# The fair soft-floor pool: the near-robot floor in plain MuJoCo (bench --c-pool), per solver
+# setting: its 2 s check against the full field and its whole T = 30 s rollouts.
+FAIR_POOL_FILES = ("cpu_2026-12-22_soft_cpu_pool_near_robot.json",)
+
+
+def fair_pool_md() -> str:
+    lines = ["| solver | device | date | 2 s check: COM / path, tactile corr | T = 30 s rollouts/s | "
+             "s per rollout a process | env-steps/s | MuJoCo's share | command |",
+             "| --- | --- | --- | --- | ---: | ---: | ---: | ---: | --- |"]
+    for file in FAIR_POOL_FILES:
+        data = load(file)
+        info, rows = data["info"], data["results"]
+        checks = {(r["solver"], r["iterations"]): r for r in rows if r["engine"] == "mujoco-c-pool-fidelity"}
+        settings = ",".join(f"{s}:{i}" for s, i in checks)
+        for r in (r for r in rows if r["engine"] == "mujoco-c-pool-rollout"):
+            c = checks[(r["solver"], r["iterations"])]
+            verdict = "passes" if c["passes"] else "**fails**"
+            fair = " (the fair baseline)" if r.get("fair_baseline") else ""
+            host = f"CPU, {r['processes']} processes ({info['cpus']}-core {info.get('device', 'cpu')} host)"
+            lines.append(f"| {r['solver']} {r['iterations']}{fair} | {host} | {info['date']} | "
+                         f"{c['com_deviation_over_path']:.3f}, {c['min_tactile_corr']:.3f}: {verdict} | "
+                         f"{r['rollouts_per_s']:.3f} | {r['s_per_rollout']:.1f} | {r['env_steps_per_s']:,.0f} | "
+                         f"{100 * r['mujoco_share']:.0f}% | `python -m snake_mjx.bench --floors soft --no-mjx "
+                         f"--processes {r['processes']} --rollouts 1 --duration {r['duration']:g} --batches '' "
+                         f"--c-pool {settings}` |")
+    return "\n".join(lines) + "\n\nFiles (docs/bench/): " + ", ".join(f"`{f}`" for f in FAIR_POOL_FILES) + ".\n"
+
+
 def levers_md() -> str:
     lines = ["| lever | device | date | without | with | without / with |",
              "| --- | --- | --- | ---: | ---: | ---: |"]
@@ -401,7 +429,7 @@ def cap_md() -> str:
 
 
 def blocks() -> dict[str, str]:
-    return {"gpu": gpu_md(), "cpu": cpu_md(), "trace": trace_md(), "levers": levers_md(),
+    return {"gpu": gpu_md(), "cpu": cpu_md(), "cpu_fair": fair_pool_md(), "trace": trace_md(), "levers": levers_md(),
             "fidelity": fidelity_md(), "gait": gait_md(), "cap": cap_md()}
 
 

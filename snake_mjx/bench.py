@@ -17,7 +17,7 @@ import os
 import platform
 
 from snake_mjx import cli
-from snake_mjx.perf.cpu_pool import bench_c, bench_c_rollout
+from snake_mjx.perf.cpu_pool import bench_c, bench_c_pool_rollout, bench_c_rollout, c_pool_fidelity
 from snake_mjx.perf.gate import TimingGate
 from snake_mjx.perf.levers import LEVERS, device_info
 from snake_mjx.perf.profile import bench_profile, bench_trace, print_trace
@@ -41,7 +41,12 @@ def main(argv=None) -> None:
                        help=f"{what} ({kind()!r}: config default)")
     p.add_argument("--rollouts", default="", help="populations for full-rollout timing, e.g. 64,256")
     p.add_argument("--duration", type=float, default=30.0, help="rollout length for --rollouts")
-    p.add_argument("--c-duration", type=float, default=2.0, help="C rollout length (scaled to 30 s)")
+    p.add_argument("--c-duration", type=float, default=2.0,
+                   help="full-field C rollout length (scaled to --duration)")
+    p.add_argument("--c-pool", default="CG:5,CG:10,Newton:4", metavar="SOLVER:ITERATIONS,...",
+                   help="soft floor, with --rollouts: the fair CPU pool (the near-robot floor in plain "
+                        "MuJoCo) under each solver setting, its 2 s check against the full field and "
+                        "its rollouts of --duration s, timed whole ('' to skip)")
     p.add_argument("--profile", type=int, default=0,
                    help="batch at which to time the step's stages (0: skip)")
     p.add_argument("--trace", type=int, default=0,
@@ -93,6 +98,34 @@ def main(argv=None) -> None:
             keep()
             print(f"c-rollout {floor:5} {a.processes}p {r['rollouts_per_s']:9.3f} rollouts/s "
                   f"({r['s_per_30s_rollout']:.1f} s per {a.duration:g} s rollout per process)", flush=True)
+        if floor == "soft" and a.rollouts and a.c_pool and not a.no_c:
+            reference, timed = None, []
+            for setting in a.c_pool.split(","):
+                solver, iterations = setting.split(":")
+                r = c_pool_fidelity(solver, int(iterations), reference)
+                reference = r.pop("_reference")
+                results.append(r)
+                keep()
+                print(f"c-pool    soft  {solver} {iterations}: 2 s check COM {r['com_deviation_over_path']:.3f} "
+                      f"of the path, tactile corr {r['min_tactile_corr']:.3f}: "
+                      f"{'passes' if r['passes'] else 'FAILS'}", flush=True)
+                passes = r["passes"]
+                r = bench_c_pool_rollout(a.duration, a.processes, solver, int(iterations))
+                r["passes_2s_check"] = passes
+                results.append(r)
+                timed.append(r)
+                keep()
+                print(f"c-pool    soft  {solver} {iterations}: {a.processes}p {r['rollouts_per_s']:9.3f} rollouts/s "
+                      f"({r['s_per_rollout']:.1f} s per {a.duration:g} s rollout per process, "
+                      f"{r['env_steps_per_s']:.0f} env-steps/s, MuJoCo {100 * r['mujoco_share']:.0f}% of it)",
+                      flush=True)
+            fair = [r for r in timed if r["passes_2s_check"]]
+            if fair:  # the baseline: the fastest setting that passes the check
+                best = max(fair, key=lambda r: r["rollouts_per_s"])
+                best["fair_baseline"] = True
+                keep()
+                print(f"c-pool    soft  fair baseline: {best['solver']} {best['iterations']}, "
+                      f"{best['rollouts_per_s']:.3f} rollouts/s of {a.duration:g} s", flush=True)
         if a.batches and not a.no_c:
             r = bench_c(floor, a.c_steps, a.processes)
             results.append(r)

@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 from snake_mjx.config import FloorConfig, ModelConfig, RobotConfig, SimConfig
-from snake_mjx.physics.reference import run_targets_c
+from snake_mjx.physics.reference import MOTION_FIELD, run_targets_c
 from snake_mjx.control.scripted import sidewinding_targets
 from snake_mjx.physics.sim import ChunkRunner, Simulator
 
@@ -105,7 +105,7 @@ def reference_static():
 
 @pytest.fixture(scope="session")
 def reference_motion(motion_targets):
-    return reference_run(ModelConfig(), motion_targets, x_range=(-1.0, 1.0), y_range=(-0.9, 0.5))
+    return reference_run(ModelConfig(), motion_targets, **MOTION_FIELD)
 
 
 # The longest files first: `make test` runs two xdist workers that take whole files (loadfile) in

@@ -50,3 +50,14 @@ def test_no_mjx_times_the_c_pool_alone(tmp_path):
     assert [r["engine"] for r in rows] == ["mujoco-c"] and rows[0]["env_steps_per_s"] > 0
     with pytest.raises(SystemExit):
         bench.main(["--no-mjx", "--no-c"])
+
+
+def test_the_fair_soft_pool_times_whole_rollouts_and_what_share_is_mujoco():
+    """bench's fair CPU baseline: the near-robot floor in plain MuJoCo with its pool on the host,
+    a whole rollout (settling included) timed in a worker process, MuJoCo's own share of it."""
+    from snake_mjx.perf.cpu_pool import bench_c_pool_rollout
+
+    r = bench_c_pool_rollout(0.02, 1, "CG", 5)
+    assert r["engine"] == "mujoco-c-pool-rollout" and r["model"] == "near-robot block pool"
+    assert r["steps"] == 10 + 125  # T / dt plus the settling (0.25 s at 2 ms)
+    assert 0.0 < r["mujoco_share"] < 1.0 and r["rollouts_per_s"] > 0

@@ -181,3 +181,39 @@ def test_step_size_convergence(soft, soft_fine):
     assert soft.runner._run._cache_size() == 1
     assert s1 == pytest.approx(s2, rel=0.05)
     assert d1 == pytest.approx(d2, rel=0.05)
+
+
+def test_host_pool_fills_the_same_slots_as_the_device_pool(soft):
+    """physics/host_pool.py is floor.Pool in numpy: on the resting straight robot it puts the
+    same world cells into the same links' slots."""
+    import mujoco
+
+    from snake_mjx.physics.host_pool import HostPool
+
+    state = soft.runner.init(soft.mx)
+    m, d = soft.sim.mj_model, mujoco.MjData(soft.sim.mj_model)
+    pool = HostPool(soft.sim.layout, soft.cfg.floor, soft.cfg.robot)
+    mujoco.mj_kinematics(m, d)
+    pool.update(m, d)
+    active = np.asarray(state.pool.active)
+    assert np.array_equal(pool.active, active) and active.sum() > 100
+    cells_dev = np.asarray(state.pool.cell)
+    for link in range(active.shape[0]):
+        assert {tuple(c) for c in cells_dev[link][active[link]]} == {
+            tuple(c) for c in (m.body_pos[soft.sim.layout.block_body[link]][pool.active[link], :2]
+                               / soft.cfg.floor.cell_size).round().astype(int)}
+
+
+def test_the_near_robot_floor_in_plain_mujoco_matches_the_full_field(motion_targets, reference_motion):
+    """The fair CPU baseline's model (the near-robot floor, its pool as host code, in plain
+    MuJoCo) passes the 2 s check against the full static field, and its pool never overflows."""
+    from snake_mjx.physics.reference import motion_fidelity, run_targets_pool_c
+
+    pools = []
+    com, tac, *_ = run_targets_pool_c(ModelConfig(), motion_targets, pools)
+    com_ref, tac_ref, *_ = reference_motion
+    fid = motion_fidelity(com, tac, com_ref, tac_ref)
+    print("near-robot floor in C against the full field:", fid)
+    assert fid["com_deviation_over_path"] < 0.10
+    assert fid["min_tactile_corr"] >= 0.9 and fid["max_mean_tactile_error"] < 0.10
+    assert pools[0].overflow == 0 and pools[0].entered_in_contact == 0

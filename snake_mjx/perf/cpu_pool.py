@@ -1,6 +1,10 @@
-"""The CPU baseline: the same robot, servo and controller in plain MuJoCo (C), one process per
-core, on the hard floor (the same MJCF) and on the soft floor as a full static field of blocks
-(`physics.reference`)."""
+"""The CPU baseline: the same robot, servo and controller in plain MuJoCo (C), one process per core.
+
+On the hard floor the pool runs the same MJCF. On the soft floor there are two: the fair one
+(`bench_c_pool_rollout`), the MJX model's own near-robot floor with its block pool as host code
+(`physics.host_pool`), the vectorised controller and sensors, under a solver setting that passes
+the 2 s check against the full field (`c_pool_fidelity`); and the full static field of blocks
+(`physics.reference`), what a CPU user without the near-robot pool would build."""
 
 from __future__ import annotations
 
@@ -9,9 +13,10 @@ import time
 
 import numpy as np
 
-# The paper's Table 1 hard-floor gait drives the CPU-baseline rollouts.
+# The paper's Table 1 gaits drive the CPU-baseline rollouts: the hard-floor set on the hard
+# floor and the full field, the soft-floor set on the near-robot floor.
 TABLE1_HARD = "table1_hard"
-
+TABLE1_SOFT = "table1_soft"
 
 
 def c_model(floor: str):
@@ -81,3 +86,76 @@ def bench_c(floor: str, steps: int, processes: int) -> dict:
             "steps_per_s_per_process": float(np.mean(per_proc)),
             "env_steps_per_s": float(np.sum(per_proc)), "wall_s_incl_startup": wall,
             "model": "same MJCF" if floor == "hard" else "full static field 1.8 m x 0.8 m"}
+
+
+# ---- the fair soft-floor pool: the near-robot floor in plain MuJoCo ---------------------------
+def c_pool_config(solver: str, iterations: int):
+    """The soft floor's ModelConfig under a plain-MuJoCo solver setting (MuJoCo runs float64)."""
+    import dataclasses
+
+    from snake_mjx.config import ModelConfig
+
+    cfg = ModelConfig()
+    return dataclasses.replace(cfg, sim=dataclasses.replace(cfg.sim, solver=solver, iterations=iterations))
+
+
+def _c_pool_rollout_worker(args) -> tuple[float, float, int]:
+    duration, solver, iterations = args
+    import jax
+
+    from snake_mjx.config import CPGConfig, ObjectiveConfig
+    from snake_mjx.control.params import load_params
+    from snake_mjx.physics.host_pool import HostPool, tactile_host
+    from snake_mjx.physics.model import build_model
+    from snake_mjx.rollout.reference import cpg_rollout_c
+
+    jax.config.update("jax_platforms", "cpu")
+    cfg = c_pool_config(solver, iterations)
+    m, lay = build_model(cfg)
+    dt = cfg.sim.timestep
+    n_settle = int(round(ObjectiveConfig().settle_time / dt))
+    n = int(round(duration / dt))
+    pool, timing = HostPool(lay, cfg.floor, cfg.robot), {}
+    t0 = time.perf_counter()
+    cpg_rollout_c(cfg, m, lay, load_params(TABLE1_SOFT), jax.random.PRNGKey(0), CPGConfig(), n_settle, n,
+                  pool=pool, sensor=tactile_host, timing=timing)
+    return time.perf_counter() - t0, timing["mujoco_s"], n_settle + n
+
+
+def bench_c_pool_rollout(duration: float, processes: int, solver: str = "Newton", iterations: int = 4) -> dict:
+    """Rollouts of T = `duration` (settling included, timed whole, not scaled) of the near-robot
+    soft floor in plain MuJoCo, one process per core; with the share of the time MuJoCo's own
+    calls took (the rest: the host pool, the CPG and Python)."""
+    ctx = mp.get_context("spawn")
+    with ctx.Pool(processes) as pool:
+        res = pool.map(_c_pool_rollout_worker, [(duration, solver, iterations)] * processes)
+    secs = np.array([r[0] for r in res])
+    return {"engine": "mujoco-c-pool-rollout", "floor": "soft", "model": "near-robot block pool",
+            "solver": solver, "iterations": iterations, "processes": processes,
+            "duration": duration, "steps": res[0][2], "s_per_rollout": float(secs.mean()),
+            "rollouts_per_s": float(processes / secs.mean()),
+            "env_steps_per_s": float(processes * res[0][2] / secs.mean()),
+            "mujoco_share": float(np.mean([r[1] / r[0] for r in res]))}
+
+
+def c_pool_fidelity(solver: str, iterations: int, reference=None) -> dict:
+    """The 2 s check of the near-robot floor in plain MuJoCo under this solver setting against
+    the full static field (Newton, the package's numerics): `physics.reference.motion_fidelity`
+    of the scripted sidewinding pattern; `passes` when the COM stays within 10% of its path and
+    the smoothed tactile signals correlate >= 0.9 (tests/test_floor.py's bounds). `reference`:
+    the full field's (com, tactile), computed when None and returned under "_reference" for the
+    next setting's check."""
+    from snake_mjx.config import ModelConfig
+    from snake_mjx.control.scripted import sidewinding_targets
+    from snake_mjx.physics.reference import MOTION_FIELD, motion_fidelity, run_targets_c, run_targets_pool_c
+
+    targets = sidewinding_targets(1000, ModelConfig().sim.timestep)
+    if reference is None:
+        reference = run_targets_c(ModelConfig(), targets, **MOTION_FIELD)[:2]
+    pools = []
+    com, tac, *_ = run_targets_pool_c(c_pool_config(solver, iterations), targets, pools)
+    fid = motion_fidelity(com, tac, *reference)
+    return {"engine": "mujoco-c-pool-fidelity", "solver": solver, "iterations": iterations, **fid,
+            "pool_overflow": pools[0].overflow,
+            "passes": fid["com_deviation_over_path"] < 0.10 and fid["min_tactile_corr"] >= 0.9,
+            "_reference": reference}

@@ -139,3 +139,50 @@ def run_targets_c(cfg: ModelConfig, targets, **extent):
         com.append(d.xipos[lay.link_body].T @ mass / mass.sum())
         tac.append(tactile_c(m, d, lay))
     return np.array(com), np.array(tac), m, d, lay
+
+
+# The full field that the 2 s scripted sidewinding motion (control.scripted) stays on: the
+# check of tests/test_floor.py, experiments/lever_fidelity.py and the fair CPU pool's gate.
+MOTION_FIELD = {"x_range": (-1.0, 1.0), "y_range": (-0.9, 0.5)}
+
+
+def run_targets_pool_c(cfg: ModelConfig, targets, pool_out: list | None = None):
+    """Joint targets (T, n_joints) stepped in plain MuJoCo on the near-robot floor (the MJX
+    model's own MJCF, its block pool as host code, `host_pool.HostPool`); returns (com (T, 3),
+    tactile (T, n_links), model, data, layout) after every step, as `run_targets_c`. The pool
+    (its diagnostics) is appended to `pool_out` if given."""
+    from snake_mjx.physics.host_pool import HostPool, tactile_host
+    from snake_mjx.physics.model import build_model
+
+    m, lay = build_model(cfg)
+    d = mujoco.MjData(m)
+    pool = HostPool(lay, cfg.floor, cfg.robot)
+    mujoco.mj_kinematics(m, d)
+    pool.update(m, d)
+    mujoco.mj_forward(m, d)
+    mass = m.body_mass[lay.link_body]
+    com, tac = [], []
+    for target in targets:
+        pool.update(m, d)
+        servo_step_c(cfg, lay, m, d, target)
+        com.append(d.xipos[lay.link_body].T @ mass / mass.sum())
+        tac.append(tactile_host(m, d, lay))
+    if pool_out is not None:
+        pool_out.append(pool)
+    return np.array(com), np.array(tac), m, d, lay
+
+
+def motion_fidelity(com, tac, com_ref, tac_ref, every: int = 1) -> dict:
+    """How far a 2 s scripted motion is from the full static field's (the check of
+    tests/test_floor.py): the largest COM separation over the reference's path length (the test
+    asks < 0.10), the worst per-link correlation of 40 ms-smoothed tactile signals (>= 0.9) and
+    the worst error of a link's mean s_i (< 0.10). `every`: the motion's steps are every k-th of
+    the reference's (a k times longer timestep)."""
+    com_ref, tac_ref = np.asarray(com_ref)[every - 1::every], np.asarray(tac_ref)[every - 1::every]
+    com, tac = np.asarray(com), np.asarray(tac)
+    window = np.ones(max(1, 20 // every)) / max(1, 20 // every)  # 40 ms at dt 2 ms
+    smooth = lambda x: np.convolve(x, window, mode="valid")  # noqa: E731
+    corr = [np.corrcoef(smooth(tac[:, i]), smooth(tac_ref[:, i]))[0, 1] for i in range(tac.shape[1])]
+    return {"com_deviation_over_path": float(planar_separation(com, com_ref).max() / planar_path_length(com_ref)),
+            "min_tactile_corr": float(np.min(corr)),
+            "max_mean_tactile_error": float(np.abs(tac.mean(0) / tac_ref.mean(0) - 1).max())}
