@@ -85,3 +85,20 @@ def test_evaluate_set_changes_the_model_and_rejects_what_is_not_the_model(capsys
                          ("timestep=0.004", "section.key=value")]:
         assert main(["--floor", "hard", "--params", str(HARD), "--set", bad]) == 2, bad
         assert message in capsys.readouterr().err, bad
+
+
+def test_parameters_outside_the_search_ranges_are_named():
+    """evaluate runs any finite set, but says which values no search could have found."""
+    import numpy as np
+
+    from snake_mjx.control.params import load_params
+    from snake_mjx.evaluate import range_warnings
+
+    assert range_warnings(load_params("table1_soft")) == []
+    p = load_params("table1_soft").copy()
+    p[0], p[9] = 1e9, -0.3  # W_t-p far above [0, 2], F_y-b below [-0.2, 0.2]
+    lines = range_warnings(p)
+    assert len(lines) == 2 and "W_t-p = 1e+09" in lines[0] and "[0, 2]" in lines[0]
+    assert "F_y-b = -0.3" in lines[1] and "[-0.2, 0.2]" in lines[1]
+    internal = np.concatenate([load_params("table1_soft"), [6.0, 3.0, 0.19, 0.38, 5.0]]).astype(np.float32)
+    assert ["u0" in line for line in range_warnings(internal)] == [True]  # u0 above its 2.0

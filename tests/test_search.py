@@ -219,6 +219,15 @@ def test_bad_input_exits_nonzero_with_one_line_and_writes_nothing(tmp_path, caps
     assert digest(out) == before
 
 
+def test_out_that_is_a_file_is_one_error_line(tmp_path, capsys):
+    target = tmp_path / "notes.txt"
+    target.write_text("mine\n")
+    assert main(["--out", str(target)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("error:") and "is a file" in err[0]
+    assert target.read_text() == "mine\n"
+
+
 def test_resume_without_a_search_is_an_error(tmp_path, capsys):
     assert main(["--resume", "--out", str(tmp_path / "nothing")]) == 2
     assert "holds no search" in capsys.readouterr().err
