@@ -517,6 +517,96 @@ def sweep_md(results: Path) -> str:
     return head + "\n".join(lines) + f"\n\nFiles: `sweep_search`{', ' + src if src else ''} under experiments/results/.\n"
 
 
+# ---- optimisers (experiments/compare_optimizers.py) -------------------------------------------
+OPTIMIZER_LABELS = {"ga": "the paper's GA", "cma_es": "CMA-ES", "sep_cma_es": "separable CMA-ES",
+                    "snes": "SNES"}
+
+
+def optimizer_runs(results: Path) -> dict:
+    """{optimizer: {"histories": {run: (G, k)}, "timing": rows, "config": population}} of
+    results/optimizers_soft, in OPTIMIZER_LABELS' order; {} when it has not run."""
+    folder = results / "optimizers_soft"
+    out = {}
+    for name in OPTIMIZER_LABELS:
+        d = folder / name
+        if not (d / "config.toml").exists():
+            continue
+        timing = read_csv(d / "timing.csv") if (d / "timing.csv").exists() else []
+        import tomllib
+
+        cfg = tomllib.loads((d / "config.toml").read_text())
+        out[name] = {"histories": histories(d), "timing": timing, "population": cfg["ga"]["population"]}
+    return out
+
+
+def gpu_seconds(timing: list[dict]) -> float:
+    """Device wall time of the generations, their first-of-a-process compiles left out (the
+    median of the others stands in for each compiled generation's own run)."""
+    plain = [float(t["seconds"]) for t in timing if t["includes_compile"] == "0"]
+    compiled = sum(1 for t in timing if t["includes_compile"] == "1")
+    return sum(plain) + compiled * (float(np.median(plain)) if plain else 0.0)
+
+
+def fig_optimizers(results: Path, figures: Path) -> Path | None:
+    """Best-so-far f (the search's own draws) against rollouts and against GPU minutes, each
+    optimiser's median over seeds with its seeds' range; and the re-scored bests."""
+    runs = optimizer_runs(results)
+    if not runs:
+        return None
+    rescored = results / "optimizers_soft" / "rescored.json"
+    rescored = json.loads(rescored.read_text()) if rescored.exists() else None
+    plt = _plt()
+    fig, axes = plt.subplots(1, 3 if rescored else 2, figsize=(13 if rescored else 9, 3.8), dpi=110)
+    for i, (name, r) in enumerate(runs.items()):
+        h = np.stack([np.minimum.accumulate(v[:, 1]) for v in r["histories"].values()])  # (seeds, G)
+        g = np.arange(1, h.shape[1] + 1)
+        seeds = h.shape[0]
+        per_gen = gpu_seconds(r["timing"]) / max(1, len(r["timing"])) / 60.0
+        for ax, x in zip(axes[:2], (g * r["population"], g * per_gen)):
+            ax.plot(x, np.median(h, 0), color=f"C{i}", label=f"{OPTIMIZER_LABELS[name]} ({seeds} seeds)")
+            ax.fill_between(x, h.min(0), h.max(0), color=f"C{i}", alpha=0.2)
+    axes[0].set_xlabel("rollouts per seed")
+    device = next((t["device"] for r in runs.values() for t in r["timing"]), "device")
+    axes[1].set_xlabel(f"minutes on the {device} (the seeds share a batch)")
+    for ax in axes[:2]:
+        ax.set_ylabel("best f so far (search's draws)")
+        ax.set_yscale("log")
+        ax.grid(True, which="both", alpha=0.3)
+    axes[0].legend(fontsize=7)
+    if rescored:
+        names = [n for n in runs]
+        data = [[np.median(b["f"]) for b in rescored["bests"] if b["optimizer"] == n] for n in names]
+        axes[2].boxplot(data, tick_labels=[OPTIMIZER_LABELS[n] for n in names])
+        axes[2].set_ylabel(f"re-scored median f of each seed's best ({rescored['runs']} runs)")
+        axes[2].set_yscale("log")
+    fig.suptitle("Optimisers on the soft floor, T = 30 s, the same rollouts each")
+    return save(fig, figures / "optimizers_soft.png")
+
+
+def optimizers_md(results: Path) -> str:
+    runs = optimizer_runs(results)
+    if not runs:
+        return ("Not run yet: `experiments/compare_optimizers.py` needs a GPU (experiments/README.md, "
+                "\"Optimisers\").\n")
+    rescored = results / "optimizers_soft" / "rescored.json"
+    rescored = json.loads(rescored.read_text()) if rescored.exists() else {"bests": [], "runs": 0}
+    lines = [f"| optimiser | seeds | generations | rollouts per seed | device minutes | search's best f (median of seeds) "
+             f"| re-scored f of each seed's best, median of {rescored['runs']} runs [95% CI] |",
+             "| --- | ---: | ---: | ---: | ---: | ---: | --- |"]
+    from snake_mjx.analysis.stats import median_ci
+
+    for name, r in runs.items():
+        hs = list(r["histories"].values())
+        gens = min(len(h) for h in hs)
+        best = np.median([np.min(h[:gens, 1]) for h in hs])
+        scored = [b for b in rescored["bests"] if b["optimizer"] == name]
+        cells = "; ".join("{}: {:.4g} [{:.4g}, {:.4g}]".format(b["run"], *median_ci(b["f"])) for b in scored) or "-"
+        device = next((t["device"] for t in r["timing"]), "?")
+        lines.append(f"| {OPTIMIZER_LABELS[name]} | {len(hs)} | {gens} | {gens * r['population']} | "
+                     f"{gpu_seconds(r['timing']) / 60:.1f} ({device}) | {best:.4g} | {cells} |")
+    return "\n".join(lines) + "\n"
+
+
 def fill(doc: Path, blocks: dict[str, str]) -> None:
     """Replace each generated block of `doc` (markers must exist; a missing one is an error)."""
     text = doc.read_text()
@@ -585,6 +675,10 @@ def main(argv=None) -> int:
         if t:
             written.append(t)
     blocks["sweeps"] = sweep_md(a.results)
+    t = fig_optimizers(a.results, a.figures)
+    if t:
+        written.append(t)
+    blocks["optimizers"] = optimizers_md(a.results)
     fill(a.doc, blocks)
     for w in written:
         print(f"wrote {w}")

@@ -140,3 +140,29 @@ def test_figures_regenerate_from_results_alone(tmp_path):
     # running it again gives the same page (blocks are replaced, not appended)
     assert load_figures().main(["--results", str(results), "--figures", str(figures), "--doc", str(doc)]) == 0
     assert doc.read_text() == text
+
+
+def test_the_optimiser_comparison_is_a_table_and_a_figure(tmp_path):
+    """compare_optimizers.py's outputs (histories, timing, rescored.json) -> docs/results.md's
+    optimiser table and optimizers_soft.png; with none, the block says it has not run."""
+    fig = load_figures()
+    results, figures = tmp_path / "results", tmp_path / "figures"
+    figures.mkdir()
+    assert "Not run yet" in fig.optimizers_md(results) and fig.fig_optimizers(results, figures) is None
+    bests = []
+    for name, f0 in (("ga", 3000.0), ("cma_es", 2000.0)):
+        d = results / "optimizers_soft" / name
+        (d / "run_0").mkdir(parents=True)
+        (d / "config.toml").write_text("[ga]\npopulation = 8\n")
+        rows = ["generation,best_f,mean_f,worst_f,best_V,best_P,diverged"]
+        rows += [f"{g},{f0 - 100 * g},{f0},{2 * f0},0.1,300,0" for g in range(4)]
+        (d / "run_0" / "history.csv").write_text("\n".join(rows) + "\n")
+        (d / "timing.csv").write_text("generation,seconds,includes_compile,device\n1,90,1,H100\n"
+                                      "2,12,0,H100\n3,12,0,H100\n4,12,0,H100\n")
+        bests.append({"optimizer": name, "run": "run_0", "f": [f0, f0 + 10, f0 + 20]})
+    (results / "optimizers_soft" / "rescored.json").write_text(json.dumps({"runs": 3, "bests": bests}))
+    text = fig.optimizers_md(results)
+    # 4 generations of 8; device time 4 x 12 s (the compiled generation counted at the others' median)
+    assert "| the paper's GA | 1 | 4 | 32 | 0.8 (H100) | 2700 | run_0: 3010 [" in text
+    assert "| CMA-ES | 1 | 4 | 32 | 0.8 (H100) | 1700 | run_0: 2010 [" in text
+    assert fig.fig_optimizers(results, figures).stat().st_size > 5000
