@@ -46,6 +46,10 @@ def add_config_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--duration", type=float, help="T in seconds (objective.duration)")
     p.add_argument("--seed", type=int, help="random seed (run.seed)")
     p.add_argument("--runs", type=int, help="independent runs side by side (run.runs)")
+    p.add_argument("--patience", type=int, help="stop when no run's best improved in this many "
+                                                "generations (run.patience; 0: never)")
+    p.add_argument("--min-generations", type=int, help="generations before --patience may stop "
+                                                       "(run.min_generations)")
     p.add_argument("--evaluations", type=int,
                    help="draws per individual, f their mean (run.evaluations; default 1)")
     p.add_argument("--no-feedback", action="store_true", help="cut the tactile feedback (run.feedback)")
@@ -81,6 +85,8 @@ def resolve(a: argparse.Namespace, out: Optional[Path] = None, check: bool = Tru
         ("ga", "generations", a.generations), ("objective", "duration", a.duration),
         ("run", "seed", a.seed), ("run", "runs", a.runs),
         ("run", "evaluations", getattr(a, "evaluations", None)),
+        ("run", "patience", getattr(a, "patience", None)),
+        ("run", "min_generations", getattr(a, "min_generations", None)),
         ("run", "feedback", False if a.no_feedback else None),
         ("ga", "internal_genes", True if a.internal_genes else None),
         ("ga", "optimizer", getattr(a, "optimizer", None)),

@@ -319,3 +319,23 @@ def test_evaluations_score_each_individual_as_the_mean_of_k_draws(tmp_path):
     fit = engine.repeated(one_bad_draw, 4)(jnp.zeros((1, 3, 10)), jax.random.split(jax.random.PRNGKey(0), 3)[None])
     assert not np.isfinite(fit.f[0, 0]) and bool(fit.diverged[0, 0])
     assert np.all(np.isfinite(fit.f[0, 1:])) and not np.any(fit.diverged[0, 1:])
+
+
+def test_patience_stops_a_converged_search_and_a_resumed_one_stays_stopped(tmp_path):
+    """run.patience: a search whose best stopped improving ends early (after min_generations),
+    checkpointed, and running it again does nothing more; without patience it runs them all."""
+    flat = lambda p, k: engine.Fitness(jnp.ones(p.shape[:2]), jnp.ones(p.shape[:2]),  # noqa: E731
+                                       jnp.ones(p.shape[:2]), jnp.zeros(p.shape[:2], bool))
+    cfg = dataclasses.replace(cfg_of(generations=30), run=RunConfig(patience=3, min_generations=5))
+    messages = []
+    assert Search(cfg, tmp_path / "p", objective=flat, log=messages.append).run() == 0
+    h = np.loadtxt(tmp_path / "p" / "history.csv", delimiter=",", skiprows=1)
+    assert len(h) == 5 and any("stopping at generation 5" in m for m in messages)
+    assert (tmp_path / "p" / "checkpoints" / "5").is_dir()
+    assert run(cfg, tmp_path / "p", objective=flat) == 0
+    assert len(np.loadtxt(tmp_path / "p" / "history.csv", delimiter=",", skiprows=1)) == 5
+    # an improving search is not stopped
+    exact = lambda p, k: quadratic(p, k, noise=0.0)  # noqa: E731
+    cfg = dataclasses.replace(cfg_of(generations=8), run=RunConfig(patience=3, min_generations=2))
+    assert run(cfg, tmp_path / "q", objective=exact) == 0
+    assert len(np.loadtxt(tmp_path / "q" / "history.csv", delimiter=",", skiprows=1)) >= 6

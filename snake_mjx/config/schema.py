@@ -390,6 +390,11 @@ class RunConfig:
     # the paper's; its best f is then its luckiest draw (the winner's curse, docs/results.md),
     # and k draws cost k times the rollouts.
     evaluations: int = 1
+    # Stop early (ours; the paper ran a fixed few generations): once `min_generations` are done,
+    # when no run's best f improved in the last `patience` generations (0: run all of
+    # `ga.generations`, which stays the most there are).
+    patience: int = 0
+    min_generations: int = 0
 
     def __post_init__(self):
         for name in ("floor_E", "floor_friction"):
@@ -406,6 +411,9 @@ class RunConfig:
             raise ValueError(f"runs must be at least 1, got {self.runs}")
         if self.evaluations < 1:
             raise ValueError(f"evaluations must be at least 1, got {self.evaluations}")
+        if self.patience < 0 or self.min_generations < 0:
+            raise ValueError(f"patience and min_generations must be >= 0, got {self.patience} and "
+                             f"{self.min_generations}")
         if self.checkpoint_every < 1:
             raise ValueError(f"checkpoint_every must be at least 1, got {self.checkpoint_every}")
         if self.keep_checkpoints < 1:

@@ -27,7 +27,8 @@ from snake_mjx.config import SearchConfig
 from snake_mjx.config.files import ConfigError, differences, dumps, load
 
 # Keys that may change when a run is continued: how long it runs and how it checkpoints.
-RESUMABLE_CHANGES = ("ga.generations", "run.checkpoint_every", "run.keep_checkpoints")
+RESUMABLE_CHANGES = ("ga.generations", "run.checkpoint_every", "run.keep_checkpoints", "run.patience",
+                     "run.min_generations")
 
 
 class Interrupted(Exception):
@@ -147,7 +148,7 @@ class Search:
         times = []
         code = 0
         try:
-            while done < total:
+            while done < total and not self._stalled(history, done):
                 t0 = time.perf_counter()
                 nxt, rows = step(state)
                 if not _wait(rows, stop):
@@ -158,8 +159,12 @@ class Search:
                 times.append(time.perf_counter() - t0)
                 self._progress(done, total, rows, times)
                 self._write(state, history)
-                if done % cfg.run.checkpoint_every == 0 or done == total:
+                stalled = self._stalled(history, done)
+                if done % cfg.run.checkpoint_every == 0 or done == total or stalled:
                     ckpt.save(done, engine.to_tree(state, history, cfg.ga))
+                if stalled:
+                    self.log(f"stopping at generation {done}: no run's best f improved in the last "
+                             f"{cfg.run.patience} generations (run.patience)")
                 if stop:
                     raise Interrupted(stop[0])
         except Interrupted as e:
@@ -177,6 +182,16 @@ class Search:
         if code == 0:
             self._finish(state, history)
         return code
+
+    def _stalled(self, history: np.ndarray, done: int) -> bool:
+        """Whether the search has converged by `run.patience`: at least `run.min_generations`
+        done, and in no run did the last `patience` generations find a smaller f than all the
+        generations before them (each generation's best includes its elites' fresh draws)."""
+        patience = self.cfg.run.patience
+        if patience == 0 or done < max(self.cfg.run.min_generations, patience + 1):
+            return False
+        f = np.where(np.isfinite(history[:, :, 1]), history[:, :, 1], np.inf)
+        return bool(np.all(f[:, -patience:].min(1) >= f[:, :-patience].min(1)))
 
     # ---- helpers ----------------------------------------------------------------------------
     def _progress(self, done: int, total: int, rows: np.ndarray, times: list[float]) -> None:
