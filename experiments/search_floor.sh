@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The GA searches of docs/results.md on one floor: 3 seeds side by side (one batch), with the paper's
 # objective (A = 100, B = 1, feedback on). Usage:
-#   bash experiments/search_floor.sh soft|hard [TIME_LIMIT_S] [extra snake_mjx.search options]
+#   bash experiments/search_floor.sh soft|hard|...|scale_soft|scale_hard|scale_hard_rolling [TIME_LIMIT_S] [options]
 # The budget config (experiments/configs/repro_<floor>.toml) says what differs from the paper.
 # With a time limit the search gets SIGTERM (itself only: a ptxas compiling under it must not
 # die of it), checkpoints, and a re-run continues it. The small
@@ -16,7 +16,9 @@ if [ ! -d "$out/checkpoints" ] && [ -d "$dest/checkpoints" ]; then
   mkdir -p "$out" && cp -r "$dest/config.toml" "$dest/checkpoints" "$out"/ &&
     echo "search_floor $floor: continuing the committed search from $dest/checkpoints"
 fi
-cmd=(python3 -m snake_mjx.search --config experiments/configs/repro_$floor.toml --runs 3 --out "$out" --no-top-view "$@")
+config=experiments/configs/repro_$floor.toml  # or the named config (scale_soft, ...)
+[ -f "experiments/configs/$floor.toml" ] && config=experiments/configs/$floor.toml
+cmd=(python3 -m snake_mjx.search --config "$config" --runs 3 --out "$out" --no-top-view "$@")
 if [ "$limit" -gt 0 ]; then timeout --foreground -k 60 -s TERM "$limit" "${cmd[@]}"; else "${cmd[@]}"; fi
 code=$?
 mkdir -p "$dest"

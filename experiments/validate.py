@@ -70,6 +70,9 @@ def main(argv=None) -> int:
     p.add_argument("--duration", type=float, default=30.0)
     p.add_argument("--out", type=Path, default=RESULTS)
     p.add_argument("--floors", default="hard,soft", help="which floors to run, in order (hard is the quick one)")
+    p.add_argument("--sim-defaults", action="store_true",
+                   help="re-score with the package's [sim] defaults (dt 2 ms, every contact), not the "
+                        "searches' own speed levers; the floor, robot and CPG stay the searches'")
     a = p.parse_args(argv)
     floors = [f for f in a.floors.split(",") if f]
     if not floors or set(floors) - {"hard", "soft"}:
@@ -104,10 +107,15 @@ def main(argv=None) -> int:
             {"alpha": alpha_rec, "beta": beta_rec, "duration": a.duration, "runs": a.runs,
              "device": str(jax.devices()[0].device_kind), "floors": floors,
              "searches": {"soft": repo_path(a.soft), "hard": repo_path(a.hard)},
-             "matmul_precision": str(jax.config.jax_default_matmul_precision)}, indent=2) + "\n")
+             "matmul_precision": str(jax.config.jax_default_matmul_precision),
+             "sim": "package defaults" if a.sim_defaults else "the searches' own"}, indent=2) + "\n")
 
     for floor in floors:
         cfg = dataclasses.replace(cfgs[floor], objective=dataclasses.replace(cfgs[floor].objective, duration=a.duration))
+        if a.sim_defaults:
+            from snake_mjx.config import SimConfig
+
+            cfg = dataclasses.replace(cfg, sim=SimConfig())
         ro = Rollout(Simulator(cfg.model), cfg.cpg, cfg.objective)
         if len({len(v) for v in sets.values()}) > 1:  # a set with searched internal genes
             sets = {k: with_internal(v, cfg.cpg) for k, v in sets.items()}
