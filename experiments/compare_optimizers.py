@@ -56,20 +56,27 @@ def search(a) -> int:
     optimiser's generation compiles once in the process; its later rounds compile nothing."""
     import jax
 
-    from snake_mjx.optim.search import Search
+    from snake_mjx.optim.search import Search, check_saved_config, run_dirs
 
+    if a.round < 1:
+        print("error: --round must be at least 1", file=sys.stderr)
+        return 2
     t_start = time.perf_counter()
     names = a.optimizers.split(",")
-    done = {name: _generations_done(a.out / name) for name in names}
+    first_dir = lambda name: run_dirs(a.out / name, [f"run_{s}" for s in range(a.seeds)])[0]  # noqa: E731
+    done = {name: _generations_done(first_dir(name)) for name in names}
+    for name in names:  # the same search as before, or an error line (not a shape traceback)
+        check_saved_config(a.out / name, search_config(name, a.generations, a.population, a.seeds,
+                                                       a.duration))
     target = min(done.values())
-    last_round = 0.0
     while target < a.generations:
         target = min(target + a.round, a.generations)
-        if time.perf_counter() - t_start + last_round > a.deadline:
+        # the next round's time: each optimiser's median generation so far (compiles left out)
+        estimate = sum(a.round * _median_generation(a.out / name) for name in names)
+        if time.perf_counter() - t_start + estimate > a.deadline:
             print(f"stopping before the round to {target} generations: {a.deadline:g} s deadline",
                   flush=True)
             break
-        t_round = time.perf_counter()
         for name in names:
             if done[name] >= target:
                 continue
@@ -78,35 +85,45 @@ def search(a) -> int:
             if code:
                 return code
             done[name] = target
-        last_round = time.perf_counter() - t_round
     print(f"generations: {done}", flush=True)
     return 0
 
 
-def _generations_done(out: Path) -> int:
-    h = out / "run_0" / "history.csv"
+def _generations_done(run_dir: Path) -> int:
+    h = run_dir / "history.csv"
     return len(h.read_text().splitlines()) - 1 if h.exists() else 0
 
 
+def _median_generation(out: Path) -> float:
+    """Median seconds of this optimiser's generations without a compile (0 before any)."""
+    timing = out / "timing.csv"
+    if not timing.exists():
+        return 0.0
+    rows = list(csv.DictReader(timing.open()))
+    plain = [float(r["seconds"]) for r in rows if r["includes_compile"] == "0"]
+    return float(np.median(plain)) if plain else 0.0
+
+
 def _timing_log(out: Path, jax):
-    """A Search log that prints and appends each generation's wall time to out/timing.csv (the
-    first generation a process runs of an optimiser includes its compile, and says so)."""
+    """A Search log that prints and appends each generation's time to out/timing.csv: the
+    search's own s/gen (the device call and its wait, not the writing of files and checkpoints);
+    the first generation a process runs of an optimiser includes its compile, and says so."""
     out.mkdir(parents=True, exist_ok=True)
     timing = out / "timing.csv"
     if not timing.exists():
         timing.write_text("generation,seconds,includes_compile,device\n")
-    state = {"last": time.perf_counter(), "first": str(out) not in _COMPILED}
+    state = {"first": str(out) not in _COMPILED}
     _COMPILED.add(str(out))
 
     def log(msg: str) -> None:
         print(msg, flush=True)
         if msg.startswith("gen ") or msg.startswith("run_0 gen "):  # one line per generation
-            now = time.perf_counter()
             generation = int(msg.split("gen")[1].split("/")[0])
+            seconds = float(msg.split(" s/gen")[0].split()[-1])
             with open(timing, "a", newline="") as f:
-                csv.writer(f).writerow([generation, f"{now - state['last']:.3f}", int(state["first"]),
+                csv.writer(f).writerow([generation, f"{seconds:.3f}", int(state["first"]),
                                         jax.devices()[0].device_kind])
-            state["first"], state["last"] = False, now
+            state["first"] = False
 
     return log
 
@@ -121,7 +138,7 @@ def rescore(a) -> int:
     from snake_mjx.optim.engine import flat_population
     from snake_mjx.physics.floor import floor_set
 
-    bests = sorted(a.out.glob("*/run_*/best.json"))
+    bests = sorted(a.out.glob("*/run_*/best.json")) or sorted(a.out.glob("*/best.json"))
     if not bests:
         print(f"error: no searches in {a.out} (run the search step first)", file=sys.stderr)
         return 2
@@ -139,7 +156,9 @@ def rescore(a) -> int:
     for i, b in enumerate(bests):
         sl = slice(i * a.runs, (i + 1) * a.runs)
         rec = json.loads(b.read_text())
-        rows.append({"optimizer": b.parent.parent.name, "run": b.parent.name,
+        single = not b.parent.name.startswith("run_")
+        rows.append({"optimizer": b.parent.name if single else b.parent.parent.name,
+                     "run": "run_0" if single else b.parent.name,
                      "search_f": rec["f"], "generation": rec["generation"],
                      "params": params_to_dict(params[i]),
                      "f": [float(x) for x in s.f[sl]], "V": [float(x) for x in s.V[sl]],
@@ -171,8 +190,14 @@ def main(argv=None) -> int:
     p.add_argument("--runs", type=int, default=20, help="rescore: runs per best")
     p.add_argument("--out", type=Path, default=RESULTS)
     a = p.parse_args(argv)
+    from snake_mjx.config.files import ConfigError
+
     if a.step in ("search", "both"):
-        code = search(a)
+        try:
+            code = search(a)
+        except ConfigError as e:
+            print(f"error: {e}", file=sys.stderr)
+            return 2
         if code:
             return code
     return rescore(a) if a.step in ("rescore", "both") else 0

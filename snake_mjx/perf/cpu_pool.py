@@ -141,8 +141,9 @@ def bench_c_pool_rollout(duration: float, processes: int, solver: str = "Newton"
 def c_pool_fidelity(solver: str, iterations: int, reference=None) -> dict:
     """The 2 s check of the near-robot floor in plain MuJoCo under this solver setting against
     the full static field (Newton, the package's numerics): `physics.reference.motion_fidelity`
-    of the scripted sidewinding pattern; `passes` when the COM stays within 10% of its path and
-    the smoothed tactile signals correlate >= 0.9 (tests/test_floor.py's bounds). `reference`:
+    of the scripted sidewinding pattern; `passes` when the COM stays within 10% of its path, the
+    smoothed tactile signals correlate >= 0.9, every link's mean s_i is within 10% and the pool
+    neither overflows nor takes in a touched cell (tests/test_floor.py's bounds). `reference`:
     the full field's (com, tactile), computed when None and returned under "_reference" for the
     next setting's check."""
     from snake_mjx.config import ModelConfig
@@ -156,6 +157,8 @@ def c_pool_fidelity(solver: str, iterations: int, reference=None) -> dict:
     com, tac, *_ = run_targets_pool_c(c_pool_config(solver, iterations), targets, pools)
     fid = motion_fidelity(com, tac, *reference)
     return {"engine": "mujoco-c-pool-fidelity", "solver": solver, "iterations": iterations, **fid,
-            "pool_overflow": pools[0].overflow,
-            "passes": fid["com_deviation_over_path"] < 0.10 and fid["min_tactile_corr"] >= 0.9,
+            "pool_overflow": pools[0].overflow, "entered_in_contact": pools[0].entered_in_contact,
+            "passes": (fid["com_deviation_over_path"] < 0.10 and fid["min_tactile_corr"] >= 0.9
+                       and fid["max_mean_tactile_error"] < 0.10 and pools[0].overflow == 0
+                       and pools[0].entered_in_contact == 0),
             "_reference": reference}
