@@ -30,10 +30,11 @@ def best_top_view(cfg: SearchConfig, params, path: Path, search_f: Optional[floa
     score, tr = jax.jit(lambda p, k: ro.single(p, k, feedback=cfg.run.feedback, trace=True))(
         jnp.asarray(params), jax.random.PRNGKey(cfg.run.seed))
     f = float(score.f)
-    searched = "" if search_f is None else f" (search's best draw: f = {search_f:.2f})"
-    plots.top_view(np.asarray(tr.link_pos), ro.dt, path,
-                   f"best on the {cfg.floor.kind} floor, one re-run: f = {f:.2f}, "
-                   f"V = {float(score.V):.4f} m/s, P = {float(score.P):.2f} W\n{searched.strip()}")
+    title = (f"{cfg.floor.kind} floor, the best re-run: f = {f:.1f}, V = {float(score.V):.3f} m/s, "
+             f"P = {float(score.P):.0f} W")
+    if search_f is not None:
+        title += f"\nits best draw in the search (best.json): f = {search_f:.1f}"
+    plots.top_view(np.asarray(tr.link_pos), ro.dt, path, title)
     return f
 
 
