@@ -81,7 +81,7 @@ def search(a) -> int:
             if done[name] >= target:
                 continue
             cfg = search_config(name, target, a.population, a.seeds, a.duration)
-            code = Search(cfg, a.out / name, log=_timing_log(a.out / name, jax)).run()
+            code = Search(cfg, a.out / name, on_generation=_timing_recorder(a.out / name, jax)).run()
             if code:
                 return code
             done[name] = target
@@ -104,10 +104,10 @@ def _median_generation(out: Path) -> float:
     return float(np.median(plain)) if plain else 0.0
 
 
-def _timing_log(out: Path, jax):
-    """A Search log that prints and appends each generation's time to out/timing.csv: the
-    search's own s/gen (the device call and its wait, not the writing of files and checkpoints);
-    the first generation a process runs of an optimiser includes its compile, and says so."""
+def _timing_recorder(out: Path, jax):
+    """A Search's on_generation that appends each generation's time to out/timing.csv (the
+    device call and its wait, not the writing of files and checkpoints); the first generation a
+    process runs of an optimiser includes its compile, and says so."""
     out.mkdir(parents=True, exist_ok=True)
     timing = out / "timing.csv"
     if not timing.exists():
@@ -115,17 +115,13 @@ def _timing_log(out: Path, jax):
     state = {"first": str(out) not in _COMPILED}
     _COMPILED.add(str(out))
 
-    def log(msg: str) -> None:
-        print(msg, flush=True)
-        if msg.startswith("gen ") or msg.startswith("run_0 gen "):  # one line per generation
-            generation = int(msg.split("gen")[1].split("/")[0])
-            seconds = float(msg.split(" s/gen")[0].split()[-1])
-            with open(timing, "a", newline="") as f:
-                csv.writer(f).writerow([generation, f"{seconds:.3f}", int(state["first"]),
-                                        jax.devices()[0].device_kind])
-            state["first"] = False
+    def record(generation: int, seconds: float) -> None:
+        with open(timing, "a", newline="") as f:
+            csv.writer(f).writerow([generation, f"{seconds:.3f}", int(state["first"]),
+                                    jax.devices()[0].device_kind])
+        state["first"] = False
 
-    return log
+    return record
 
 
 _COMPILED: set = set()  # optimisers whose generation this process has compiled

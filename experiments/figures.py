@@ -15,6 +15,7 @@ import csv
 import json
 import re
 import sys
+import tomllib
 from pathlib import Path
 
 import numpy as np
@@ -532,8 +533,6 @@ def optimizer_runs(results: Path) -> dict:
         if not (d / "config.toml").exists():
             continue
         timing = read_csv(d / "timing.csv") if (d / "timing.csv").exists() else []
-        import tomllib
-
         cfg = tomllib.loads((d / "config.toml").read_text())
         out[name] = {"histories": histories(d), "timing": timing, "population": cfg["ga"]["population"]}
     return out

@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from snake_mjx.config import FloorConfig, ModelConfig, SimConfig
-from snake_mjx.physics.reference import MOTION_FIELD, planar_path_length, planar_separation, run_targets_c
+from snake_mjx.physics.reference import MOTION_FIELD, motion_fidelity, planar_path_length, run_targets_c
 from snake_mjx.control.scripted import sidewinding_targets
 from snake_mjx.physics.sim import ChunkRunner, Simulator
 
@@ -81,21 +81,15 @@ def compare(cfg: ModelConfig, targets, com_ref, tac_ref, base_dt: float) -> dict
     k = int(round(cfg.sim.timestep / base_dt))
     if abs(k * base_dt - cfg.sim.timestep) > 1e-12 or k < 1:
         raise ValueError(f"timestep {cfg.sim.timestep} is not a multiple of {base_dt}")
-    targets, com_ref, tac_ref = targets[k - 1::k], com_ref[k - 1::k], tac_ref[k - 1::k]
     sim = Simulator(cfg)
     mx = sim.model_for(sim.default_params)
+    targets = targets[k - 1::k]
     runner = ChunkRunner(sim, math.gcd(len(targets), 100))  # 500 steps at dt = 4 ms, 250 at 8, 166 at 12
     t0 = time.perf_counter()
     state, tr = runner.run(mx, runner.init(mx), targets)
     seconds = time.perf_counter() - t0
-    path = planar_path_length(com_ref)
-    deviation = planar_separation(tr.com, com_ref).max()
-    window = np.ones(20 // k) / (20 // k)  # 40 ms
-    smooth = lambda x: np.convolve(x, window, mode="valid")  # noqa: E731
-    corr = [np.corrcoef(smooth(tr.tactile[:, i]), smooth(tac_ref[:, i]))[0, 1] for i in range(15)]
-    mean_err = np.abs(tr.tactile.mean(0) / tac_ref.mean(0) - 1)
-    return {"com_deviation_over_path": float(deviation / path), "path_m": float(path),
-            "min_tactile_corr": float(np.min(corr)), "max_mean_tactile_error": float(mean_err.max()),
+    return {**motion_fidelity(tr.com, tr.tactile, com_ref, tac_ref, every=k),
+            "path_m": planar_path_length(np.asarray(com_ref)[k - 1::k]),
             "pool_overflow": int(state.pool.overflow), "entered_in_contact": int(state.pool.entered_in_contact),
             "cpu_seconds_incl_compile": seconds, "nv": int(sim.mj_model.nv)}
 

@@ -152,6 +152,14 @@ def check_one_command(runs: list[Run]) -> str:
     return cmds.pop()
 
 
+# The runs of 256 soft rollouts of T = 30 s at dt 8 ms, cap 256, that several rows share:
+# without and with XLA's while-loop command buffers (the second JSON of these records no flags).
+DT8 = [Run(f"h100_2026-12-21_soft_rollouts256_T30_dt8ms_cap256_{i}.json", "mjx-rollout", "soft", xla_flags="")
+       for i in (1, 2)]
+DT8_CMDBUF = [Run("h100_2026-12-21_soft_rollouts256_T30_dt8ms_cap256_cmdbuf_1.json", "mjx-rollout", "soft",
+                  xla_flags=CMDBUF),
+              Run("h100_2026-12-21_soft_rollouts256_T30_dt8ms_cap256_cmdbuf_2.json", "mjx-rollout", "soft")]
+
 # The GPU table: what the package does today on each workload measured (files of docs/bench/).
 # Runs of one command in one row; every row's settings are in its command.
 GPU_ROWS = (
@@ -163,11 +171,9 @@ GPU_ROWS = (
     ("soft floor, 256 rollouts of T = 30 s, dt 2 ms, contact cap 256, while-loop command buffers",
      [Run("h100_2026-12-21_soft_rollouts256_T30_cap256_cmdbuf.json", "mjx-rollout", "soft")]),
     ("soft floor, 256 rollouts of T = 30 s, dt 8 ms, contact cap 256",
-     [Run("h100_2026-12-21_soft_rollouts256_T30_dt8ms_cap256_1.json", "mjx-rollout", "soft", xla_flags=""),
-      Run("h100_2026-12-21_soft_rollouts256_T30_dt8ms_cap256_2.json", "mjx-rollout", "soft", xla_flags="")]),
+     DT8),
     ("soft floor, 256 rollouts of T = 30 s, dt 8 ms, contact cap 256, while-loop command buffers",
-     [Run("h100_2026-12-21_soft_rollouts256_T30_dt8ms_cap256_cmdbuf_1.json", "mjx-rollout", "soft", xla_flags=CMDBUF),
-      Run("h100_2026-12-21_soft_rollouts256_T30_dt8ms_cap256_cmdbuf_2.json", "mjx-rollout", "soft")]),
+     DT8_CMDBUF),
     ("hard floor, 1024 rollouts of T = 5 s",
      [Run("h100_2026-12-21_hard_rollouts1024_T5.json", "mjx-rollout", "hard")]),
 )
@@ -195,17 +201,13 @@ LEVER_ROWS = (
     ("fused Schur solve; 256 soft rollouts of T = 30 s, dt 8 ms",
      [Run(f"h100_2026-12-21_soft_rollouts256_T30_dt8ms_cap256_cholesky_{i}.json", "mjx-rollout", "soft",
           xla_flags="") for i in (1, 2, 3)],
-     [Run(f"h100_2026-12-21_soft_rollouts256_T30_dt8ms_cap256_{i}.json", "mjx-rollout", "soft", xla_flags="")
-      for i in (1, 2)]),
+     DT8),
     ("fused Schur solve, under while-loop command buffers; 256 soft rollouts of T = 30 s, dt 8 ms",
      [Run("h100_2026-12-21_soft_rollouts256_T30_dt8ms_cap256_cholesky_cmdbuf.json", "mjx-rollout", "soft")],
-     [Run("h100_2026-12-21_soft_rollouts256_T30_dt8ms_cap256_cmdbuf_1.json", "mjx-rollout", "soft", xla_flags=CMDBUF),
-      Run("h100_2026-12-21_soft_rollouts256_T30_dt8ms_cap256_cmdbuf_2.json", "mjx-rollout", "soft")]),
+     DT8_CMDBUF),
     ("while-loop command buffers (`XLA_FLAGS`); 256 soft rollouts of T = 30 s, dt 8 ms",
-     [Run(f"h100_2026-12-21_soft_rollouts256_T30_dt8ms_cap256_{i}.json", "mjx-rollout", "soft", xla_flags="")
-      for i in (1, 2)],
-     [Run("h100_2026-12-21_soft_rollouts256_T30_dt8ms_cap256_cmdbuf_1.json", "mjx-rollout", "soft", xla_flags=CMDBUF),
-      Run("h100_2026-12-21_soft_rollouts256_T30_dt8ms_cap256_cmdbuf_2.json", "mjx-rollout", "soft")]),
+     DT8,
+     DT8_CMDBUF),
     # These JSONs record the arrow levers they were given, but the hard floor then ran MJX's own
     # step whatever newton_hessian said: today's `--newton-hessian dense`.
     ("while-loop command buffers; 1024 hard rollouts of T = 5 s under MJX's own step "
@@ -216,8 +218,7 @@ LEVER_ROWS = (
           ran={"newton_hessian": "dense"}) for i in (1, 2)]),
     ("dt 8 ms instead of 2 ms; 256 soft rollouts of T = 30 s, under while-loop command buffers",
      [Run("h100_2026-12-21_soft_rollouts256_T30_cap256_cmdbuf.json", "mjx-rollout", "soft")],
-     [Run("h100_2026-12-21_soft_rollouts256_T30_dt8ms_cap256_cmdbuf_1.json", "mjx-rollout", "soft", xla_flags=CMDBUF),
-      Run("h100_2026-12-21_soft_rollouts256_T30_dt8ms_cap256_cmdbuf_2.json", "mjx-rollout", "soft")]),
+     DT8_CMDBUF),
     ("Newton loop unrolled (`solver_loop`) on the CPU; soft step, batch 4",
      [Run("cpu_2026-12-16_soft_step_b4_cap256_while.json", "mjx", "soft", xla_flags="")],
      [Run("cpu_2026-12-16_soft_step_b4_cap256_unrolled.json", "mjx", "soft", xla_flags="")]),

@@ -99,11 +99,10 @@ def main(argv=None) -> None:
             print(f"c-rollout {floor:5} {a.processes}p {r['rollouts_per_s']:9.3f} rollouts/s "
                   f"({r['s_per_30s_rollout']:.1f} s per {a.duration:g} s rollout per process)", flush=True)
         if floor == "soft" and a.rollouts and a.c_pool and not a.no_c:
-            reference, timed = None, []
+            timed = []
             for setting in a.c_pool.split(","):
                 solver, iterations = setting.split(":")
-                r = c_pool_fidelity(solver, int(iterations), reference)
-                reference = r.pop("_reference")
+                r = c_pool_fidelity(solver, int(iterations))
                 results.append(r)
                 keep()
                 print(f"c-pool    soft  {solver} {iterations}: 2 s check COM {r['com_deviation_over_path']:.3f} "

@@ -71,7 +71,7 @@ def generation(state: SearchState) -> jax.Array:
 
 
 def _generation(opt_state) -> jax.Array:
-    return opt_state.generation  # every Optimizer's state keeps it under this name
+    return opt_state.generation  # every optimiser's state has it (strategies.py)
 
 
 def best_params(state: SearchState, cfg: GAConfig) -> tuple[jax.Array, jax.Array]:

@@ -92,6 +92,8 @@ class Search:
     # (search, best params (R, n_genes), history (R, G, k)) -> None, once the last generation is
     # done: the command line draws its figures here (the loop itself writes only data)
     report: Optional[Callable[["Search", np.ndarray, np.ndarray], None]] = None
+    # (generation done, seconds it took: the device call and its wait) -> None, after each one
+    on_generation: Optional[Callable[[int, float], None]] = None
 
     def __post_init__(self):
         r = self.cfg.run
@@ -148,7 +150,8 @@ class Search:
         times = []
         code = 0
         try:
-            while done < total and not self._stalled(history, done):
+            stalled = self._stalled(history, done)  # a resumed search that had converged
+            while done < total and not stalled:
                 t0 = time.perf_counter()
                 nxt, rows = step(state)
                 if not _wait(rows, stop):
@@ -157,6 +160,8 @@ class Search:
                 state, history = nxt, np.concatenate([history, rows[:, None]], axis=1)
                 done += 1
                 times.append(time.perf_counter() - t0)
+                if self.on_generation is not None:
+                    self.on_generation(done, times[-1])
                 self._progress(done, total, rows, times)
                 self._write(state, history)
                 stalled = self._stalled(history, done)

@@ -7,9 +7,9 @@ kept in the state so that a checkpointed state resumes exactly):
     params, asked, state = ask(state)      # params (P, n_genes) in the genes' own units
     state = tell(state, asked, f)          # f (P,): smaller is better, inf for a diverged run
     params, f = best(state)                # the best individual told so far
-    generation(state)                      # generations told
 
-plus `to_tree`/`from_tree`, a flat dict of arrays for orbax checkpoints.
+plus `to_tree`/`from_tree`, a flat dict of arrays for orbax checkpoints. Every state has a
+`generation` field, the generations told (the engine reads it).
 
 The GA (`ga.py`, Sec. 4.2) keeps the genes on its 12-bit grid of their ranges. The evosax
 strategies (CMA-ES, separable CMA-ES, SNES: distribution-based, so each generation is one
@@ -40,7 +40,6 @@ class Optimizer(NamedTuple):
     ask: Callable[[Any], tuple[jax.Array, Any, Any]]
     tell: Callable[[Any, Any, jax.Array], Any]
     best: Callable[[Any], tuple[jax.Array, jax.Array]]
-    generation: Callable[[Any], jax.Array]
     to_tree: Callable[[Any], dict]
     from_tree: Callable[[dict], Any]
 
@@ -66,7 +65,6 @@ def _ga(cfg: GAConfig) -> Optimizer:
         ask=lambda s: (ga.ask(s, cfg), None, s),
         tell=lambda s, _, f: ga.tell(s, f, cfg),
         best=lambda s: (ga.params_of(s.best_genome, cfg), s.best_f),
-        generation=lambda s: s.generation,
         to_tree=to_tree, from_tree=from_tree)
 
 
@@ -134,7 +132,7 @@ def _evosax(cfg: GAConfig) -> Optimizer:
         return jax.tree_util.tree_unflatten(treedef, [jnp.asarray(t[k]) for k in names])
 
     return Optimizer(init=init, ask=ask, tell=tell, best=lambda s: (s.best_params, s.best_f),
-                     generation=lambda s: s.generation, to_tree=to_tree, from_tree=from_tree)
+                     to_tree=to_tree, from_tree=from_tree)
 
 
 @functools.lru_cache(maxsize=16)

@@ -8,6 +8,7 @@ the 2 s check against the full field (`c_pool_fidelity`); and the full static fi
 
 from __future__ import annotations
 
+import functools
 import multiprocessing as mp
 import time
 
@@ -138,27 +139,38 @@ def bench_c_pool_rollout(duration: float, processes: int, solver: str = "Newton"
             "mujoco_share": float(np.mean([r[1] / r[0] for r in res]))}
 
 
-def c_pool_fidelity(solver: str, iterations: int, reference=None) -> dict:
+MOTION_STEPS = 1000  # the 2 s check at dt 2 ms
+
+
+@functools.lru_cache(maxsize=1)
+def motion_reference() -> tuple[np.ndarray, np.ndarray]:
+    """(com, tactile) of the 2 s scripted sidewinding pattern on the full static field (plain
+    MuJoCo, the package's numerics): what every solver setting's check compares with, stepped
+    once per process."""
+    from snake_mjx.config import ModelConfig
+    from snake_mjx.control.scripted import sidewinding_targets
+    from snake_mjx.physics.reference import MOTION_FIELD, run_targets_c
+
+    targets = sidewinding_targets(MOTION_STEPS, ModelConfig().sim.timestep)
+    return run_targets_c(ModelConfig(), targets, **MOTION_FIELD)[:2]
+
+
+def c_pool_fidelity(solver: str, iterations: int) -> dict:
     """The 2 s check of the near-robot floor in plain MuJoCo under this solver setting against
     the full static field (Newton, the package's numerics): `physics.reference.motion_fidelity`
     of the scripted sidewinding pattern; `passes` when the COM stays within 10% of its path, the
     smoothed tactile signals correlate >= 0.9, every link's mean s_i is within 10% and the pool
-    neither overflows nor takes in a touched cell (tests/test_floor.py's bounds). `reference`:
-    the full field's (com, tactile), computed when None and returned under "_reference" for the
-    next setting's check."""
+    neither overflows nor takes in a touched cell (tests/test_floor.py's bounds)."""
     from snake_mjx.config import ModelConfig
     from snake_mjx.control.scripted import sidewinding_targets
-    from snake_mjx.physics.reference import MOTION_FIELD, motion_fidelity, run_targets_c, run_targets_pool_c
+    from snake_mjx.physics.reference import motion_fidelity, run_targets_pool_c
 
-    targets = sidewinding_targets(1000, ModelConfig().sim.timestep)
-    if reference is None:
-        reference = run_targets_c(ModelConfig(), targets, **MOTION_FIELD)[:2]
+    targets = sidewinding_targets(MOTION_STEPS, ModelConfig().sim.timestep)
     pools = []
     com, tac, *_ = run_targets_pool_c(c_pool_config(solver, iterations), targets, pools)
-    fid = motion_fidelity(com, tac, *reference)
+    fid = motion_fidelity(com, tac, *motion_reference())
     return {"engine": "mujoco-c-pool-fidelity", "solver": solver, "iterations": iterations, **fid,
             "pool_overflow": pools[0].overflow, "entered_in_contact": pools[0].entered_in_contact,
             "passes": (fid["com_deviation_over_path"] < 0.10 and fid["min_tactile_corr"] >= 0.9
                        and fid["max_mean_tactile_error"] < 0.10 and pools[0].overflow == 0
-                       and pools[0].entered_in_contact == 0),
-            "_reference": reference}
+                       and pools[0].entered_in_contact == 0)}

@@ -41,6 +41,13 @@ class HostPool:
         self._dof = layout.block_dof.ravel()
         self._body = layout.block_body.ravel()
 
+    def start(self, m: mujoco.MjModel, d: mujoco.MjData) -> None:
+        """Fill the empty pool under the robot of `d` and make `d` consistent with it, as
+        `Simulator.init` does (kinematics, the first update, a forward pass)."""
+        mujoco.mj_kinematics(m, d)
+        self.update(m, d)
+        mujoco.mj_forward(m, d)
+
     def segments(self, d: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
         lay = self.layout
         pos = d.xpos[lay.link_body]

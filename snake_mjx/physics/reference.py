@@ -131,13 +131,20 @@ def run_targets_c(cfg: ModelConfig, targets, **extent):
     """Joint targets (T, n_joints) stepped in plain MuJoCo on the full static field; returns
     (com (T, 3), tactile (T, n_links), model, data, layout) after every step."""
     m, lay = build_reference_model(cfg, **extent)
-    d = mujoco.MjData(m)
+    return _run_targets(cfg, m, lay, mujoco.MjData(m), targets, tactile_c)
+
+
+def _run_targets(cfg: ModelConfig, m, lay: Layout, d, targets, sensor, pool=None):
+    """Step `targets` with the servo law (the pool, if any, updated before each step); returns
+    (com (T, 3), tactile (T, n_links) by `sensor`, m, d, layout) after every step."""
     mass = m.body_mass[lay.link_body]
     com, tac = [], []
     for target in targets:
+        if pool is not None:
+            pool.update(m, d)
         servo_step_c(cfg, lay, m, d, target)
         com.append(d.xipos[lay.link_body].T @ mass / mass.sum())
-        tac.append(tactile_c(m, d, lay))
+        tac.append(sensor(m, d, lay))
     return np.array(com), np.array(tac), m, d, lay
 
 
@@ -157,19 +164,10 @@ def run_targets_pool_c(cfg: ModelConfig, targets, pool_out: list | None = None):
     m, lay = build_model(cfg)
     d = mujoco.MjData(m)
     pool = HostPool(lay, cfg.floor, cfg.robot)
-    mujoco.mj_kinematics(m, d)
-    pool.update(m, d)
-    mujoco.mj_forward(m, d)
-    mass = m.body_mass[lay.link_body]
-    com, tac = [], []
-    for target in targets:
-        pool.update(m, d)
-        servo_step_c(cfg, lay, m, d, target)
-        com.append(d.xipos[lay.link_body].T @ mass / mass.sum())
-        tac.append(tactile_host(m, d, lay))
+    pool.start(m, d)
     if pool_out is not None:
         pool_out.append(pool)
-    return np.array(com), np.array(tac), m, d, lay
+    return _run_targets(cfg, m, lay, d, targets, tactile_host, pool)
 
 
 def motion_fidelity(com, tac, com_ref, tac_ref, every: int = 1) -> dict:

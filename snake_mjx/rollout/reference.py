@@ -42,9 +42,7 @@ def cpg_rollout_c(cfg: ModelConfig, m: mujoco.MjModel, layout: Layout, params, k
         spent += clock() - t0
 
     if pool is not None:
-        mujoco.mj_kinematics(m, d)
-        pool.update(m, d)
-        mujoco.mj_forward(m, d)
+        pool.start(m, d)
     for _ in range(n_settle):
         step(np.zeros(layout.n_joints))
     mass = m.body_mass[layout.link_body]
