@@ -3,8 +3,10 @@
 Prints a table and writes JSON. MJX: env-steps/s of `vmap(Simulator.step)` inside a jitted
 `lax.scan`, for each floor and batch size, driven by the scripted sidewinding pattern so that
 contacts change as in a real gait; peak device memory where the backend reports it. C: the same
-robot and servo in plain MuJoCo, one process per CPU core, on the hard floor (the same MJCF) and on
-the soft floor as a CPU user would build it (a full static field of blocks, `physics.reference`).
+robot and servo in plain MuJoCo, one process per CPU core: the fair pool (`--c-pool`, with
+`--rollouts`), the MJX model's own MJCF with its block pool and sensors as vectorised host code,
+each solver setting checked over 2 s and timed over whole rollouts; and beside it the steps of the
+hard floor's MJCF and of the soft floor as a full static field of blocks (`physics.reference`).
 """
 
 from __future__ import annotations
@@ -37,16 +39,17 @@ def main(argv=None) -> None:
                    help="the C pools alone (a device call times them before its gated MJX rows, "
                         "whose compiles would otherwise share the host's cores with them)")
     for name, _, kind, what in LEVERS:
-        p.add_argument("--" + name.replace("_", "-"), type=kind, default=kind(),
-                       help=f"{what} ({kind()!r}: config default)")
+        p.add_argument("--" + name.replace("_", "-"), type=kind, default=None,
+                       help=f"{what} (left out: the config's default)")
     p.add_argument("--rollouts", default="", help="populations for full-rollout timing, e.g. 64,256")
     p.add_argument("--duration", type=float, default=30.0, help="rollout length for --rollouts")
     p.add_argument("--c-duration", type=float, default=2.0,
                    help="full-field C rollout length (scaled to --duration)")
     p.add_argument("--c-pool", default="CG:5,CG:10,Newton:4", metavar="SOLVER:ITERATIONS,...",
-                   help="soft floor, with --rollouts: the fair CPU pool (the near-robot floor in plain "
-                        "MuJoCo) under each solver setting, its 2 s check against the full field and "
-                        "its rollouts of --duration s, timed whole ('' to skip)")
+                   help="with --rollouts: the fair CPU pool (the MJX model's own MJCF in plain MuJoCo, "
+                        "on the soft floor the near-robot floor with its pool on the host) under each "
+                        "solver setting, its 2 s check (soft: against the full field; hard: against "
+                        "the package's Newton 4) and its rollouts of --duration s, timed whole ('' to skip)")
     p.add_argument("--profile", type=int, default=0,
                    help="batch at which to time the step's stages (0: skip)")
     p.add_argument("--trace", type=int, default=0,
@@ -98,23 +101,23 @@ def main(argv=None) -> None:
             keep()
             print(f"c-rollout {floor:5} {a.processes}p {r['rollouts_per_s']:9.3f} rollouts/s "
                   f"({r['s_per_30s_rollout']:.1f} s per {a.duration:g} s rollout per process)", flush=True)
-        if floor == "soft" and a.rollouts and a.c_pool and not a.no_c:
+        if a.rollouts and a.c_pool and not a.no_c:
             timed = []
             for setting in a.c_pool.split(","):
                 solver, iterations = setting.split(":")
-                r = c_pool_fidelity(solver, int(iterations))
+                r = c_pool_fidelity(solver, int(iterations), floor)
                 results.append(r)
                 keep()
-                print(f"c-pool    soft  {solver} {iterations}: 2 s check COM {r['com_deviation_over_path']:.3f} "
+                print(f"c-pool    {floor:5} {solver} {iterations}: 2 s check COM {r['com_deviation_over_path']:.3f} "
                       f"of the path, tactile corr {r['min_tactile_corr']:.3f}: "
                       f"{'passes' if r['passes'] else 'FAILS'}", flush=True)
                 passes = r["passes"]
-                r = bench_c_pool_rollout(a.duration, a.processes, solver, int(iterations))
+                r = bench_c_pool_rollout(a.duration, a.processes, solver, int(iterations), floor)
                 r["passes_2s_check"] = passes
                 results.append(r)
                 timed.append(r)
                 keep()
-                print(f"c-pool    soft  {solver} {iterations}: {a.processes}p {r['rollouts_per_s']:9.3f} rollouts/s "
+                print(f"c-pool    {floor:5} {solver} {iterations}: {a.processes}p {r['rollouts_per_s']:9.3f} rollouts/s "
                       f"({r['s_per_rollout']:.1f} s per {a.duration:g} s rollout per process, "
                       f"{r['env_steps_per_s']:.0f} env-steps/s, MuJoCo {100 * r['mujoco_share']:.0f}% of it)",
                       flush=True)
@@ -123,7 +126,7 @@ def main(argv=None) -> None:
                 best = max(fair, key=lambda r: r["rollouts_per_s"])
                 best["fair_baseline"] = True
                 keep()
-                print(f"c-pool    soft  fair baseline: {best['solver']} {best['iterations']}, "
+                print(f"c-pool    {floor:5} fair baseline: {best['solver']} {best['iterations']}, "
                       f"{best['rollouts_per_s']:.3f} rollouts/s of {a.duration:g} s", flush=True)
         if a.batches and not a.no_c:
             r = bench_c(floor, a.c_steps, a.processes)

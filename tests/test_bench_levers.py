@@ -18,9 +18,9 @@ def test_every_lever_is_a_field_of_its_config_section():
         assert isinstance(getattr(getattr(cfg, section), name), kind)
 
 
-def test_flags_reach_the_config_and_the_json_and_zero_keeps_the_default():
+def test_flags_reach_the_config_and_the_json_and_none_keeps_the_default():
     levers = {"solver_loop": "unrolled", "timestep": 0.004, "slots_per_link": 24,
-              "max_contact_points": 256, "iterations": 0, "cone": ""}
+              "max_contact_points": 256, "iterations": None, "cone": None}
     soft = perf_levers.model_config("soft", "Newton", **levers)
     default = ModelConfig()
     assert soft.sim.solver_loop == "unrolled" and soft.sim.timestep == 0.004
@@ -29,7 +29,9 @@ def test_flags_reach_the_config_and_the_json_and_zero_keeps_the_default():
     row = perf_levers.levers_of(soft)
     assert {name for name, *_ in perf_levers.LEVERS} | {"solver"} == set(row)
     assert row["solver_loop"] == "unrolled" and row["slots_per_link"] == 24
-    assert row["iterations"] == default.sim.iterations  # the value it ran with, not the flag's 0
+    assert row["iterations"] == default.sim.iterations  # the value it ran with
+    # 0 is a value, not "the default": the cap's 0 is no cap
+    assert perf_levers.model_config("soft", "Newton", max_contact_points=0).sim.max_contact_points == 0
     # the hard floor has no block slots: the lever is ignored there and recorded as 0
     hard = perf_levers.model_config("hard", "Newton", **levers)
     assert hard.floor.kind == "hard" and perf_levers.levers_of(hard)["slots_per_link"] == 0
@@ -61,3 +63,19 @@ def test_the_fair_soft_pool_times_whole_rollouts_and_what_share_is_mujoco():
     assert r["engine"] == "mujoco-c-pool-rollout" and r["model"] == "near-robot block pool"
     assert r["steps"] == 10 + 125  # T / dt plus the settling (0.25 s at 2 ms)
     assert 0.0 < r["mujoco_share"] < 1.0 and r["rollouts_per_s"] > 0
+
+
+def test_the_fair_hard_pool_checks_each_setting_against_the_package_solver_and_times_whole_rollouts():
+    """On the hard floor the fair pool steps the same MJCF: the package's own setting is its
+    reference (no deviation at all), another solver is compared with it, and a whole rollout
+    is timed with the vectorised sensors."""
+    from snake_mjx.perf.cpu_pool import bench_c_pool_rollout, c_pool_fidelity
+
+    own = c_pool_fidelity("Newton", 4, "hard")
+    assert own["floor"] == "hard" and own["passes"]
+    assert own["com_deviation_over_path"] == 0.0 and own["min_tactile_corr"] == pytest.approx(1.0)
+    other = c_pool_fidelity("CG", 5, "hard")
+    assert other["com_deviation_over_path"] > 0.0  # a different solver, compared for real
+    r = bench_c_pool_rollout(0.02, 1, "CG", 5, floor="hard")
+    assert r["engine"] == "mujoco-c-pool-rollout" and r["floor"] == "hard" and r["model"] == "same MJCF"
+    assert r["steps"] == 10 + 125 and 0.0 < r["mujoco_share"] < 1.0

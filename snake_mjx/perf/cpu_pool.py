@@ -1,10 +1,13 @@
 """The CPU baseline: the same robot, servo and controller in plain MuJoCo (C), one process per core.
 
-On the hard floor the pool runs the same MJCF. On the soft floor there are two: the fair one
-(`bench_c_pool_rollout`), the MJX model's own near-robot floor with its block pool as host code
-(`physics.host_pool`), the vectorised controller and sensors, under a solver setting that passes
-the 2 s check against the full field (`c_pool_fidelity`); and the full static field of blocks
-(`physics.reference`), what a CPU user without the near-robot pool would build."""
+The fair pool (`bench_c_pool_rollout`) runs the MJX model's own MJCF with the vectorised
+controller and sensors, whole rollouts timed, under a solver setting that passes the 2 s check
+(`c_pool_fidelity`): on the soft floor the near-robot floor with its block pool as host code
+(`physics.host_pool`), checked against the full static field; on the hard floor the same model,
+checked against the package's own solver setting. Beside it: the full static field of blocks
+(`physics.reference`), what a CPU user without the near-robot pool would build, and on the hard
+floor the scaled rollouts of the same MJCF with the contact-by-contact sensors
+(`bench_c_rollout`)."""
 
 from __future__ import annotations
 
@@ -90,18 +93,18 @@ def bench_c(floor: str, steps: int, processes: int) -> dict:
 
 
 # ---- the fair soft-floor pool: the near-robot floor in plain MuJoCo ---------------------------
-def c_pool_config(solver: str, iterations: int):
-    """The soft floor's ModelConfig under a plain-MuJoCo solver setting (MuJoCo runs float64)."""
+def c_pool_config(solver: str, iterations: int, floor: str = "soft"):
+    """The floor's ModelConfig under a plain-MuJoCo solver setting (MuJoCo runs float64)."""
     import dataclasses
 
-    from snake_mjx.config import ModelConfig
+    from snake_mjx.config import FloorConfig, ModelConfig
 
-    cfg = ModelConfig()
+    cfg = ModelConfig(floor=FloorConfig(kind=floor))
     return dataclasses.replace(cfg, sim=dataclasses.replace(cfg.sim, solver=solver, iterations=iterations))
 
 
 def _c_pool_rollout_worker(args) -> tuple[float, float, int]:
-    duration, solver, iterations = args
+    duration, solver, iterations, floor = args
     import jax
 
     from snake_mjx.config import CPGConfig, ObjectiveConfig
@@ -111,27 +114,32 @@ def _c_pool_rollout_worker(args) -> tuple[float, float, int]:
     from snake_mjx.rollout.reference import cpg_rollout_c
 
     jax.config.update("jax_platforms", "cpu")
-    cfg = c_pool_config(solver, iterations)
+    cfg = c_pool_config(solver, iterations, floor)
     m, lay = build_model(cfg)
     dt = cfg.sim.timestep
     n_settle = int(round(ObjectiveConfig().settle_time / dt))
     n = int(round(duration / dt))
-    pool, timing = HostPool(lay, cfg.floor, cfg.robot), {}
+    pool = HostPool(lay, cfg.floor, cfg.robot) if floor == "soft" else None
+    timing = {}
     t0 = time.perf_counter()
-    cpg_rollout_c(cfg, m, lay, load_params(TABLE1_SOFT), jax.random.PRNGKey(0), CPGConfig(), n_settle, n,
+    params = load_params(TABLE1_SOFT if floor == "soft" else TABLE1_HARD)
+    cpg_rollout_c(cfg, m, lay, params, jax.random.PRNGKey(0), CPGConfig(), n_settle, n,
                   pool=pool, sensor=tactile_host, timing=timing)
     return time.perf_counter() - t0, timing["mujoco_s"], n_settle + n
 
 
-def bench_c_pool_rollout(duration: float, processes: int, solver: str = "Newton", iterations: int = 4) -> dict:
-    """Rollouts of T = `duration` (settling included, timed whole, not scaled) of the near-robot
-    soft floor in plain MuJoCo, one process per core; with the share of the time MuJoCo's own
-    calls took (the rest: the host pool, the CPG and Python)."""
+def bench_c_pool_rollout(duration: float, processes: int, solver: str = "Newton", iterations: int = 4,
+                         floor: str = "soft") -> dict:
+    """Rollouts of T = `duration` (settling included, timed whole, not scaled) of the MJX model's
+    own MJCF in plain MuJoCo (on the soft floor the near-robot floor), one process per core;
+    with the share of the time MuJoCo's own calls took (the rest: the host pool, the CPG, the
+    sensors' numpy and Python)."""
     ctx = mp.get_context("spawn")
     with ctx.Pool(processes) as pool:
-        res = pool.map(_c_pool_rollout_worker, [(duration, solver, iterations)] * processes)
+        res = pool.map(_c_pool_rollout_worker, [(duration, solver, iterations, floor)] * processes)
     secs = np.array([r[0] for r in res])
-    return {"engine": "mujoco-c-pool-rollout", "floor": "soft", "model": "near-robot block pool",
+    return {"engine": "mujoco-c-pool-rollout", "floor": floor,
+            "model": "near-robot block pool" if floor == "soft" else "same MJCF",
             "solver": solver, "iterations": iterations, "processes": processes,
             "duration": duration, "steps": res[0][2], "s_per_rollout": float(secs.mean()),
             "rollouts_per_s": float(processes / secs.mean()),
@@ -142,35 +150,39 @@ def bench_c_pool_rollout(duration: float, processes: int, solver: str = "Newton"
 MOTION_STEPS = 1000  # the 2 s check at dt 2 ms
 
 
-@functools.lru_cache(maxsize=1)
-def motion_reference() -> tuple[np.ndarray, np.ndarray]:
-    """(com, tactile) of the 2 s scripted sidewinding pattern on the full static field (plain
-    MuJoCo, the package's numerics): what every solver setting's check compares with, stepped
-    once per process."""
-    from snake_mjx.config import ModelConfig
+@functools.lru_cache(maxsize=2)
+def motion_reference(floor: str = "soft") -> tuple[np.ndarray, np.ndarray]:
+    """(com, tactile) of the 2 s scripted sidewinding pattern that every solver setting's check
+    compares with, stepped once per process: on the soft floor the full static field (plain
+    MuJoCo, the package's numerics), on the hard floor the same MJCF at the package's solver
+    setting."""
+    from snake_mjx.config import FloorConfig, ModelConfig
     from snake_mjx.control.scripted import sidewinding_targets
-    from snake_mjx.physics.reference import MOTION_FIELD, run_targets_c
+    from snake_mjx.physics.reference import MOTION_FIELD, run_targets_c, run_targets_pool_c
 
     targets = sidewinding_targets(MOTION_STEPS, ModelConfig().sim.timestep)
-    return run_targets_c(ModelConfig(), targets, **MOTION_FIELD)[:2]
+    if floor == "soft":
+        return run_targets_c(ModelConfig(), targets, **MOTION_FIELD)[:2]
+    return run_targets_pool_c(ModelConfig(floor=FloorConfig(kind=floor)), targets)[:2]
 
 
-def c_pool_fidelity(solver: str, iterations: int) -> dict:
-    """The 2 s check of the near-robot floor in plain MuJoCo under this solver setting against
-    the full static field (Newton, the package's numerics): `physics.reference.motion_fidelity`
-    of the scripted sidewinding pattern; `passes` when the COM stays within 10% of its path, the
-    smoothed tactile signals correlate >= 0.9, every link's mean s_i is within 10% and the pool
-    neither overflows nor takes in a touched cell (tests/test_floor.py's bounds)."""
+def c_pool_fidelity(solver: str, iterations: int, floor: str = "soft") -> dict:
+    """The 2 s check of the floor's MJCF in plain MuJoCo under this solver setting against
+    `motion_reference(floor)`: `physics.reference.motion_fidelity` of the scripted sidewinding
+    pattern; `passes` when the COM stays within 10% of its path, the smoothed tactile signals
+    correlate >= 0.9, every link's mean s_i is within 10% and (soft floor) the pool neither
+    overflows nor takes in a touched cell (tests/test_floor.py's bounds)."""
     from snake_mjx.config import ModelConfig
     from snake_mjx.control.scripted import sidewinding_targets
     from snake_mjx.physics.reference import motion_fidelity, run_targets_pool_c
 
     targets = sidewinding_targets(MOTION_STEPS, ModelConfig().sim.timestep)
     pools = []
-    com, tac, *_ = run_targets_pool_c(c_pool_config(solver, iterations), targets, pools)
-    fid = motion_fidelity(com, tac, *motion_reference())
-    return {"engine": "mujoco-c-pool-fidelity", "solver": solver, "iterations": iterations, **fid,
-            "pool_overflow": pools[0].overflow, "entered_in_contact": pools[0].entered_in_contact,
+    com, tac, *_ = run_targets_pool_c(c_pool_config(solver, iterations, floor), targets, pools)
+    fid = motion_fidelity(com, tac, *motion_reference(floor))
+    overflow = pools[0].overflow if pools else 0
+    entered = pools[0].entered_in_contact if pools else 0
+    return {"engine": "mujoco-c-pool-fidelity", "floor": floor, "solver": solver, "iterations": iterations,
+            **fid, "pool_overflow": overflow, "entered_in_contact": entered,
             "passes": (fid["com_deviation_over_path"] < 0.10 and fid["min_tactile_corr"] >= 0.9
-                       and fid["max_mean_tactile_error"] < 0.10 and pools[0].overflow == 0
-                       and pools[0].entered_in_contact == 0)}
+                       and fid["max_mean_tactile_error"] < 0.10 and overflow == 0 and entered == 0)}

@@ -5,10 +5,10 @@ from __future__ import annotations
 
 
 # The levers a benchmark row may change, one table for bench's flags, the row's ModelConfig and
-# its JSON: (name, ModelConfig section, type, what it is). The flag is `--name-with-dashes`; 0 or
-# '' keeps the config's default.
+# its JSON: (name, ModelConfig section, type, what it is). The flag is `--name-with-dashes`;
+# leaving it out (None) keeps the config's default.
 LEVERS = (
-    ("max_contact_points", "sim", int, "MJX contact cap; the config's 0 is no cap"),
+    ("max_contact_points", "sim", int, "MJX contact cap; 0 is no cap"),
     ("iterations", "sim", int, "solver iterations"),
     ("ls_iterations", "sim", int, "line-search iterations"),
     ("cone", "sim", str, "pyramidal or elliptic"),
@@ -28,7 +28,7 @@ def applies(section: str, floor: str) -> bool:
 
 
 def model_config(floor: str, solver: str, **levers):
-    """ModelConfig of one benchmark row: defaults except the levers named (LEVERS; 0 or '' keeps
+    """ModelConfig of one benchmark row: defaults except the levers named (LEVERS; None keeps
     the default)."""
     from snake_mjx.config import FloorConfig, ModelConfig, SimConfig
 
@@ -37,7 +37,7 @@ def model_config(floor: str, solver: str, **levers):
         raise TypeError(f"unknown levers {sorted(unknown)}; perf.levers.LEVERS lists them")
     sections = {"sim": {}, "floor": {}}
     for name, section, _, _ in LEVERS:
-        if levers.get(name) and applies(section, floor):
+        if levers.get(name) is not None and applies(section, floor):
             sections[section][name] = levers[name]
     return ModelConfig(floor=FloorConfig(kind=floor, **sections["floor"]),
                        sim=SimConfig(solver=solver, **sections["sim"]))

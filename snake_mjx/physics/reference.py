@@ -154,19 +154,22 @@ MOTION_FIELD = {"x_range": (-1.0, 1.0), "y_range": (-0.9, 0.5)}
 
 
 def run_targets_pool_c(cfg: ModelConfig, targets, pool_out: list | None = None):
-    """Joint targets (T, n_joints) stepped in plain MuJoCo on the near-robot floor (the MJX
-    model's own MJCF, its block pool as host code, `host_pool.HostPool`); returns (com (T, 3),
-    tactile (T, n_links), model, data, layout) after every step, as `run_targets_c`. The pool
-    (its diagnostics) is appended to `pool_out` if given."""
+    """Joint targets (T, n_joints) stepped in plain MuJoCo on the MJX model's own MJCF: on the
+    soft floor the near-robot floor, its block pool as host code (`host_pool.HostPool`); on the
+    hard floor the same model as MJX's. Returns (com (T, 3), tactile (T, n_links), model, data,
+    layout) after every step, as `run_targets_c`, the sensors vectorised (`tactile_host`). The
+    pool (its diagnostics) is appended to `pool_out` if given."""
     from snake_mjx.physics.host_pool import HostPool, tactile_host
     from snake_mjx.physics.model import build_model
 
     m, lay = build_model(cfg)
     d = mujoco.MjData(m)
-    pool = HostPool(lay, cfg.floor, cfg.robot)
-    pool.start(m, d)
-    if pool_out is not None:
-        pool_out.append(pool)
+    pool = None
+    if cfg.floor.kind == "soft":
+        pool = HostPool(lay, cfg.floor, cfg.robot)
+        pool.start(m, d)
+        if pool_out is not None:
+            pool_out.append(pool)
     return _run_targets(cfg, m, lay, d, targets, tactile_host, pool)
 
 
