@@ -54,6 +54,11 @@ def load(name: str) -> dict:
     return json.loads((BENCH / name).read_text())
 
 
+# The flag `import snake_mjx` puts in XLA_FLAGS itself on older jaxlib (a bench JSON records it,
+# a command need not say it).
+PACKAGE_XLA_FLAG = "--xla_cpu_use_fusion_emitters=false"
+
+
 class Run:
     """One measured row of a bench JSON, with what the JSON cannot say given explicitly.
 
@@ -96,6 +101,8 @@ class Run:
         for name, section in LEVERS:
             if section == "floor" and floor != "soft" or name in ARROW_ONLY and not arrow:
                 continue
+            if name == "max_contact_points" and floor != "soft":  # the hard floor's 30 fit any cap
+                continue
             v = value(name)
             if v is None:
                 raise SystemExit(f"error: {self.file} has no {name}")
@@ -106,7 +113,8 @@ class Run:
 
     def command(self) -> str:
         r = self.row
-        env = f"XLA_FLAGS={self.xla_flags} " if self.xla_flags else ""
+        flags = self.xla_flags.replace(PACKAGE_XLA_FLAG, "").strip()  # the package sets its own
+        env = f"XLA_FLAGS={flags} " if flags else ""
         base = f"{env}python -m snake_mjx.bench --floors {r['floor']} --solvers {r['solver']}"
         if r["engine"] == "mjx":
             what = f"--batches {r['batch']} --steps {r['steps']} --no-c"
@@ -225,6 +233,9 @@ LEVER_ROWS = (
     ("exact line search (`line_search`) on the CPU; soft step, batch 4",
      [Run("cpu_2026-12-17_soft_step_b4_cap256_zoom.json", "mjx", "soft", xla_flags="")],
      [Run("cpu_2026-12-17_soft_step_b4_cap256_exact.json", "mjx", "soft", xla_flags="")]),
+    ("contact cap 384 (`max_contact_points`, the default) instead of every contact on the CPU; soft step, batch 4",
+     [Run(f"cpu_2026-12-22_soft_step_b4_uncapped_{i}.json", "mjx", "soft") for i in (1, 2)],
+     [Run(f"cpu_2026-12-22_soft_step_b4_cap384_{i}.json", "mjx", "soft") for i in (1, 2)]),
     ("Newton 2 iterations / line search 3 instead of 4 / 6; soft step, batch 256",
      [Run("h200_2026-12-16_soft_step_b256_cap256.json", "mjx", "soft", xla_flags="")],
      [Run("h200_2026-12-16_soft_step_b256_cap256_newton2_ls3.json", "mjx", "soft", xla_flags="")]),
@@ -280,15 +291,16 @@ def cpu_md() -> str:
     return "\n".join(lines) + "\n\nFiles (docs/bench/): " + ", ".join(f"`{f}`" for f in files) + ".\n"
 
 
-# The fair soft-floor pool: the near-robot floor in plain MuJoCo (bench --c-pool), per solver
-# setting: its 2 s check against the full field and its whole T = 30 s rollouts.
-FAIR_POOL_FILES = ("cpu_2026-12-22_soft_cpu_pool_near_robot.json",)
+# The fair pool: the MJX model's own MJCF in plain MuJoCo (bench --c-pool; on the soft floor the
+# near-robot floor), per solver setting: its 2 s check (soft: against the full field; hard:
+# against the package's Newton 4) and its whole T = 30 s rollouts.
+FAIR_POOL_FILES = ("cpu_2026-12-22_soft_cpu_pool_near_robot.json", "cpu_2026-12-22_hard_cpu_pool_same_mjcf.json")
 
 
 def fair_pool_md() -> str:
-    lines = ["| solver | device | date | 2 s check: COM / path, tactile corr | T = 30 s rollouts/s | "
+    lines = ["| floor | solver | device | date | 2 s check: COM / path, tactile corr | T = 30 s rollouts/s | "
              "s per rollout a process | env-steps/s | MuJoCo's share | command |",
-             "| --- | --- | --- | --- | ---: | ---: | ---: | ---: | --- |"]
+             "| --- | --- | --- | --- | --- | ---: | ---: | ---: | ---: | --- |"]
     for file in FAIR_POOL_FILES:
         data = load(file)
         info, rows = data["info"], data["results"]
@@ -299,10 +311,10 @@ def fair_pool_md() -> str:
             verdict = "passes" if c["passes"] else "**fails**"
             fair = " (the fair baseline)" if r.get("fair_baseline") else ""
             host = f"CPU, {r['processes']} processes ({info['cpus']}-core {info.get('device', 'cpu')} host)"
-            lines.append(f"| {r['solver']} {r['iterations']}{fair} | {host} | {info['date']} | "
+            lines.append(f"| {r['floor']} | {r['solver']} {r['iterations']}{fair} | {host} | {info['date']} | "
                          f"{c['com_deviation_over_path']:.3f}, {c['min_tactile_corr']:.3f}: {verdict} | "
                          f"{r['rollouts_per_s']:.3f} | {r['s_per_rollout']:.1f} | {r['env_steps_per_s']:,.0f} | "
-                         f"{100 * r['mujoco_share']:.0f}% | `python -m snake_mjx.bench --floors soft --no-mjx "
+                         f"{100 * r['mujoco_share']:.0f}% | `python -m snake_mjx.bench --floors {r['floor']} --no-mjx "
                          f"--processes {r['processes']} --rollouts 1 --duration {r['duration']:g} --batches '' "
                          f"--c-pool {settings}` |")
     return "\n".join(lines) + "\n\nFiles (docs/bench/): " + ", ".join(f"`{f}`" for f in FAIR_POOL_FILES) + ".\n"

@@ -40,4 +40,4 @@ if _PRECISION not in _os.environ:
     if "jax" in _sys.modules:  # imported before us: set it the other way
         _sys.modules["jax"].config.update("jax_default_matmul_precision", "highest")
 
-__version__ = "0.2.0"
+__version__ = "0.3.0"

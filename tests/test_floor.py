@@ -24,6 +24,15 @@ START_Z = CFG.floor.surface_height + CFG.robot.radius  # robot axis height at fi
 PRESSED = 5e-4  # m: a block compressed more than this is in the footprint
 
 
+def assert_no_contact_lost(sim, state):
+    """The default contact cap dropped no contact with force (`Simulator.contact_overflow`): in
+    every step fewer contacts pressed than it keeps."""
+    assert sim.contact_cap == CFG.sim.max_contact_points > 0  # the package default, a real cap
+    peak = int(state.contact_peak)
+    print(f"contacts pressing at most {peak} of the cap's {sim.contact_cap}")
+    assert 0 < peak < sim.contact_cap and not bool(sim.contact_overflow(state))
+
+
 @pytest.fixture(scope="module")
 def soft_static(soft):
     zeros = np.zeros((SETTLE_STEPS, 14), np.float32)
@@ -40,6 +49,7 @@ def test_static_support_force_equals_weight(soft, soft_static):
     spring_total = -(CFG.floor.spring_constant * q).sum()
     assert spring_total == pytest.approx(WEIGHT, rel=0.02)
     assert int(state.pool.overflow) == 0
+    assert_no_contact_lost(soft.sim, state)
 
 
 def test_static_sinkage_and_footprint_match_full_field(soft, soft_static, reference_static):
@@ -84,6 +94,7 @@ def test_scripted_motion_matches_full_field(soft, motion_targets, reference_moti
         assert tr.tactile[:, i].mean() == pytest.approx(tac_ref[:, i].mean(), rel=0.10)
     assert int(state.pool.overflow) == 0
     assert int(state.pool.entered_in_contact) == 0
+    assert_no_contact_lost(soft.sim, state)
 
 
 def _duplicate_cells(pool):
@@ -130,6 +141,7 @@ def test_dragged_two_metres_stays_on_single_blocks(soft):
     assert int(dups.max()) == 0
     assert int(state.pool.overflow) == 0
     assert int(state.pool.entered_in_contact) == 0
+    assert_no_contact_lost(sim, state)
     # never falls through: the robot stays within a few cm of its resting height
     assert com[:, 2].min() > START_Z - 0.04
     # and it is carried by blocks all the way (after the first 50 ms of touch-down)
@@ -152,6 +164,7 @@ def test_link_pressed_into_the_floor_stops_on_the_ground(soft, soft_static, refe
     z = float(state.data.xipos[lay.link_body[link], 2])
     on_ground = CFG.floor.ground_height + CFG.robot.radius
     assert np.isfinite(np.asarray(state.data.qpos)).all() and int(state.pool.overflow) == 0
+    assert_no_contact_lost(soft.sim, state)
     assert on_ground - 0.005 < z < on_ground + 0.005  # on the ground, not in or above it
 
     _, _, m_ref, d_ref, lay_ref = reference_static

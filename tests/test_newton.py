@@ -173,7 +173,7 @@ def test_arrow_constraint_rows_equal_mjx(pressed, condim):
 
 def _profile_step(sim, m, d):
     """`bench --profile`'s stages after the pool's (the pool is placed already), composed."""
-    state, rows = SimState(d, None), None
+    state, rows = SimState(d, None, jnp.zeros((), jnp.int32)), None
     for _, stage in profile.profile_stages(sim, m)[1:]:
         m, state, rows = stage(m, state, rows)
     return state.data

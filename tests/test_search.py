@@ -164,10 +164,12 @@ def test_config_file_round_trip_and_errors():
 
 @pytest.mark.parametrize("key, old, new", [("newton_hessian", "dense", "arrow"),
                                            ("solver_loop", "while", "auto"), ("line_search", "zoom", "auto"),
-                                           ("schur_solve", "cholesky", "auto")])
+                                           ("schur_solve", "cholesky", "auto"),
+                                           ("max_contact_points", 0, 384), ("cap_overflow", "scored", "diverged")])
 def test_saved_config_from_before_a_new_field_keeps_its_old_value(key, old, new):
     """A run saved before `sim.newton_hessian` existed ran MJX's dense solve, and one saved before
-    the solver choices became "auto" ran MJX's loops: each must resume with what it ran; a
+    the solver choices became "auto" ran MJX's loops, and one saved before the default contact
+    cap ran every contact, scored as simulated: each must resume with what it ran; a
     hand-written config without the key gets the new default. Saved files of those versions
     state no schema_version (version 1)."""
     old_text = "\n".join(line for line in dumps(SearchConfig()).splitlines()

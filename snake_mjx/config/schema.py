@@ -162,6 +162,7 @@ class FloorConfig:
 SOLVER_LOOPS = ("while", "unrolled_linesearch", "unrolled")  # SimConfig.solver_loop, newton.solve
 LINE_SEARCHES = ("zoom", "exact")  # SimConfig.line_search: MJX's zoom, or linesearch.exact_linesearch
 SCHUR_SOLVES = ("cholesky", "fused")  # SimConfig.schur_solve: cho_factor/cho_solve, or cholesky_kernel
+CAP_OVERFLOWS = ("diverged", "scored")  # SimConfig.cap_overflow: what a run that reached the cap scores
 # What SimConfig's "auto" solver_loop and line_search become on each JAX backend: the fastest
 # measured there, the same Newton iterates either way (tests/test_newton.py). On an H200 the soft
 # step at batch 256 took 4.23 ms with MJX's loops, 4.05 with the exact line search, 3.56 with it
@@ -221,12 +222,22 @@ class SimConfig:
     # docs/performance.md), cholesky elsewhere (AUTO_SOLVE). Runs saved under schema version 3 or
     # older ran "cholesky".
     schur_solve: str = "auto"
-    # 0 disables MJX's contact cap (every pair's contact is kept). A cap keeps the deepest contacts
-    # of a condim group, the ground plane's included: below the number pressing at once it drops
-    # support (160: a straight robot at rest sinks 50% deeper at 8.75e3 Pa and into the ground at
-    # 1e3 Pa; 256 matches the full field at 8.75e3 but sinks 7% deeper at 1e3; 384 matches both;
-    # experiments/results/cap_static.json).
-    max_contact_points: int = 0
+    # MJX's contact cap: a condim group keeps its deepest this many contacts, the ground plane's
+    # included (0: every pair's contact, 570 on the soft floor). It drops nothing with force while
+    # fewer press at once (physics.sim.pressing_contacts: the step is then the uncapped one but
+    # for the contacts' order), and a rollout in which as many press as it keeps is flagged
+    # (Score.contact_overflow; scored by `cap_overflow`), never silent. 384: above what the robot
+    # presses on the softest floor the sweeps use (371 at E = 1e3 Pa, at rest and in 2 s of
+    # sidewinding; at the paper's 8.75e3: 201 at rest, 271 in the first 0.4 s of sidewinding from
+    # the straight pose; experiments/results/cap_static.json, tests/test_floor.py); 1,564
+    # constraint rows against the uncapped 2,308. The hard floor's 30 contacts never reach it.
+    # Runs saved under schema version 7 or older ran uncapped (0) unless they set a cap.
+    max_contact_points: int = 384
+    # What a rollout in which the cap may have dropped a contact with force scores
+    # (Score.contact_overflow records it either way): "diverged" counts it as diverged (f = inf),
+    # since its physics is not the floor's; "scored" scores it as simulated, lost contacts and
+    # all, as every run saved under schema version 7 or older did (so they resume as they ran).
+    cap_overflow: str = "diverged"
 
     def __post_init__(self):
         if not self.timestep > 0:
@@ -241,6 +252,10 @@ class SimConfig:
             raise ValueError(f"solver_loop must be auto or one of {SOLVER_LOOPS}, got {self.solver_loop!r}")
         if self.line_search not in ("auto",) + LINE_SEARCHES:
             raise ValueError(f"line_search must be auto or one of {LINE_SEARCHES}, got {self.line_search!r}")
+        if self.cap_overflow not in CAP_OVERFLOWS:
+            raise ValueError(f"cap_overflow must be one of {CAP_OVERFLOWS}, got {self.cap_overflow!r}")
+        if self.max_contact_points < 0:
+            raise ValueError(f"max_contact_points must be >= 0 (0: no cap), got {self.max_contact_points}")
         if self.schur_solve not in ("auto",) + SCHUR_SOLVES:
             raise ValueError(f"schur_solve must be auto or one of {SCHUR_SOLVES}, got {self.schur_solve!r}")
 

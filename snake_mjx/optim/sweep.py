@@ -185,6 +185,10 @@ def evaluate_rows(cfg: SearchConfig, floors: list[Floor], params, runs: int, see
                 row[f"{k}_mean"] = float(x.mean()) if x.size else float("nan")
                 row[f"{k}_std"] = float(x.std()) if x.size else float("nan")
             row["diverged"] = int((~ok).sum())
+            lost = int(np.sum(np.asarray(score.contact_overflow[i])))
+            if lost and log is not None:  # counted among the diverged: say why
+                log(f"{fl.name}: {lost} run(s) reached the contact cap of {gcfg.sim.max_contact_points} "
+                    "(more contacts pressed at once; raise --set sim.max_contact_points, 0: no cap)")
             rows.append(row)
     return rows
 

@@ -27,23 +27,23 @@ def profile_stages(sim, mx):
             d = s.data
             for fn in fns:
                 d = fn(m, d)
-            return m, SimState(d, s.pool), rows
+            return m, s._replace(data=d), rows
         return stage
 
     def pool(m, s, rows):
         if sim.pool is None:
             return m, s, rows
         d, p = sim.pool.update(s.data, s.pool)
-        return sim.pool.place(m, p), SimState(d, p), rows
+        return sim.pool.place(m, p), SimState(d, p, s.contact_peak), rows
 
     def arrow_rows(m, s, rows):
         d, rows = arrow.constraint_rows(m, s.data, sim.arrow)
-        return m, SimState(mjx.transmission(m, d), s.pool), rows
+        return m, s._replace(data=mjx.transmission(m, d)), rows
 
     def arrow_solve(m, s, rows):
         sc = sim.cfg.sim
-        return m, SimState(newton.solve(m, s.data, sim.arrow, rows, sc.solver_loop, sc.line_search,
-                                        sc.schur_solve), s.pool), rows
+        return m, s._replace(data=newton.solve(m, s.data, sim.arrow, rows, sc.solver_loop,
+                                                      sc.line_search, sc.schur_solve)), rows
 
     dense = sim.arrow is None
     return [

@@ -47,13 +47,16 @@ def bench_mjx(floor: str, batch: int, steps: int, solver: str = "CG", gate: Timi
     if state.pool is not None:  # what fewer slots cost: cells in reach without a block
         pool = {"pool_overflow_max": int(jnp.max(state.pool.overflow)),
                 "entered_in_contact_mean": float(jnp.mean(state.pool.entered_in_contact))}
+    # the cap's certificate: fewer pressing than it keeps in every step, nothing with force dropped
+    contacts = {"contact_peak_max": int(jnp.max(state.contact_peak)),
+                "contact_overflow": int(jnp.sum(jax.vmap(sim.contact_overflow)(state)))}
     mem = peak_bytes()
     return {"engine": "mjx", "floor": floor, "batch": batch, "steps": steps, **levers_of(sim.cfg),
             "nv": int(sim.mj_model.nv), "nefc": int(state.data._impl.efc_J.shape[-2]),
             "compile_s": compile_s, "first_run_s": first_run_s,
             "first_call_s": compile_s + first_run_s, "run_s": run_s, "env_steps_per_s": batch * steps / run_s,
             "step_latency_ms": run_s / steps * 1e3, "peak_bytes": mem, "finite": finite,
-            "gate_all_compiled": gate.all_ready, **pool}
+            "gate_all_compiled": gate.all_ready, **pool, **contacts}
 
 
 def random_genomes(population: int):
@@ -97,6 +100,7 @@ def bench_rollout(floor: str, population: int, duration: float, solver: str = "N
             "duration": duration, "first_call_s": first, "generation_s": run_s,
             "rollouts_per_s": population / run_s, "step_latency_ms": run_s / n_steps * 1e3,
             "peak_bytes": mem, "diverged": int(jnp.sum(score.diverged)),
+            "contact_overflow": int(jnp.sum(score.contact_overflow)),
             "gate_all_compiled": gate.all_ready}
 
 

@@ -28,25 +28,64 @@ from snake_mjx.physics.sensors import link_contact_force, tactile
 class SimState(NamedTuple):
     data: mjx.Data
     pool: Optional[PoolState]  # None on the hard floor
+    # () int32: the most contacts pressing at once (dist below the pair's margin, so a row with
+    # force) in one condim group, over every step so far (`pressing_contacts`): what a contact
+    # cap must stay above to drop nothing (`Simulator.contact_overflow`); counted only where the
+    # cap binds (Simulator.cap_binds), 0 elsewhere
+    contact_peak: jax.Array
+
+
+def candidate_contacts(mx: mjx.Model) -> dict[int, int]:
+    """{condim: contacts its geom pairs can emit}, before any cap: what MJX 3.17.0's
+    `collision_driver.make_condim` counts, without its `max_contact_points` minimum."""
+    from mujoco.mjx._src import collision_driver
+
+    counts: dict[int, int] = {}
+    if mx.opt.disableflags & mjx.DisableBit.CONTACT:
+        return counts
+    for key, pairs in collision_driver._geom_groups(mx).items():
+        ncon = collision_driver._COLLISION_FUNC[key.types].ncon
+        counts[key.condim] = counts.get(key.condim, 0) + ncon * len(pairs)
+    return counts
+
+
+def pressing_contacts(d: mjx.Data) -> jax.Array:
+    """() int32: the most contacts of one condim group in `d` whose rows can carry force
+    (dist < includemargin; MJX zeroes every other contact's rows).
+
+    MJX's cap (`max_contact_points`) keeps a condim group's deepest contacts, so while fewer
+    than the cap of the kept ones press, the deepest dropped one (shallower than every kept
+    one) does not press either: the cap dropped no contact with force, and the step is the
+    uncapped step's but for the contacts' order (float round-off)."""
+    contact = d._impl.contact
+    dims = np.asarray(contact.dim)
+    if dims.size == 0:
+        return jnp.zeros((), jnp.int32)
+    pressing = contact.dist < contact.includemargin
+    return jnp.max(jnp.stack([jnp.sum(pressing[dims == c]) for c in np.unique(dims)])).astype(jnp.int32)
 
 
 # The largest timestep that passed the soft floor's fidelity check (experiments/lever_fidelity.py)
 # and kept a found gait's power at T = 30 s; 12 ms failed the check (docs/design.md,
 # "Timestep, solver, precision").
 MAX_SOFT_TIMESTEP = 0.008
+# The smallest contact cap above what a straight robot at rest presses on the softest floor
+# measured (371 at E = 1e3 Pa, experiments/results/cap_static.json): SimConfig's default.
+MIN_SOFT_CAP = 384
 
 
 class Simulator:
     """Static simulation context for one ModelConfig."""
 
     def __init__(self, cfg: ModelConfig):
-        if cfg.floor.kind == "soft" and cfg.sim.max_contact_points > 0:
+        if cfg.floor.kind == "soft" and 0 < cfg.sim.max_contact_points < MIN_SOFT_CAP:
             warnings.warn(
                 f"max_contact_points = {cfg.sim.max_contact_points} on the soft floor: MJX keeps only "
-                "the deepest contacts, the ground's included, so whenever more press at once the "
-                "robot loses support (at rest: 201 at E = 8.75e3 Pa, 371 at 1e3; a cap of 160 sinks "
-                "it 50% deeper at 8.75e3 and into the ground at 1e3, 256 sinks it 7% deeper at 1e3, "
-                "384 matches both; experiments/results/cap_static.json). 0 keeps every contact.", UserWarning, stacklevel=2)
+                "the deepest contacts, the ground's included, and a robot at rest presses more "
+                "(201 at E = 8.75e3 Pa, 371 at 1e3; experiments/results/cap_static.json), so every "
+                "rollout reaches the cap (Score.contact_overflow; with cap_overflow = 'diverged', "
+                "the default, it scores f = inf). "
+                f"{MIN_SOFT_CAP} or more keeps them; 0 keeps every contact.", UserWarning, stacklevel=2)
         if cfg.floor.kind == "soft" and cfg.sim.timestep > MAX_SOFT_TIMESTEP + 1e-12:
             warnings.warn(
                 f"timestep = {cfg.sim.timestep} s on the soft floor: above {MAX_SOFT_TIMESTEP} s the "
@@ -62,6 +101,11 @@ class Simulator:
             Pool(self.layout, cfg.floor, cfg.robot) if cfg.floor.kind == "soft" else None
         )
         self.default_params = floor_params(cfg.floor, cfg.robot)
+        self.contact_cap = cfg.sim.max_contact_points  # 0: none
+        # whether the cap keeps fewer contacts than some condim group has: only then is there
+        # anything to certify, and only then does a step count its pressing contacts (a step
+        # whose program is otherwise unchanged keeps its bits: tests/test_render.py)
+        self.cap_binds = 0 < self.contact_cap < max(candidate_contacts(self.mx).values(), default=0)
         # the diagonal part of the arrow split: the block slots' slides (none on the hard floor)
         # and the servo references (world children too, each touched by its servo's row alone),
         # so that the dense part is the robot's own 20 dofs, not 34 (docs/design.md, "The arrow
@@ -92,7 +136,7 @@ class Simulator:
             d = mjx.kinematics(mx, d)
             d, pool = self.pool.update(d, self.pool.init())
             d = self.forward(self.pool.place(mx, pool), d)
-        return SimState(d, pool)
+        return SimState(d, pool, self._peak(jnp.zeros((), jnp.int32), d))
 
     def forward(self, mx: mjx.Model, d: mjx.Data) -> mjx.Data:
         """`mjx.forward` as `step` computes it: with the arrow step, its own forward dynamics
@@ -126,7 +170,22 @@ class Simulator:
         else:
             sc = self.cfg.sim
             d = newton.step(mx, d, self.arrow, sc.solver_loop, sc.line_search, sc.schur_solve)
-        return SimState(d, pool)
+        return SimState(d, pool, self._peak(state.contact_peak, d))
+
+    def _peak(self, peak: jax.Array, d: mjx.Data) -> jax.Array:
+        """SimState.contact_peak after a step whose contacts `d` holds (counted where the cap
+        binds; held at 0 elsewhere)."""
+        return jnp.maximum(peak, pressing_contacts(d)) if self.cap_binds else peak
+
+    def contact_overflow(self, state: SimState) -> jax.Array:
+        """() bool: the contact cap may have dropped a contact with force in some step so far
+        (as many contacts pressed as the cap keeps: `pressing_contacts`). Never with no cap,
+        or with one that every condim group fits under (the hard floor's 30 contacts).
+        A rollout that overflows is scored like a diverged one (f = inf) unless
+        SimConfig.cap_overflow says "scored" (`Rollout.finish`)."""
+        if not self.cap_binds:
+            return jnp.zeros((), bool)
+        return state.contact_peak >= self.contact_cap
 
 
 def without_dense_jacobian(d: mjx.Data) -> mjx.Data:

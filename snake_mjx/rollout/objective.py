@@ -17,9 +17,13 @@ class Score(NamedTuple):
     W: jax.Array  # J, Eq. 7
     P: jax.Array  # W, Eq. 6
     f: jax.Array  # Eq. 4 (inf for a diverged simulation)
-    diverged: jax.Array  # bool: the simulation produced non-finite numbers
+    # bool: non-finite numbers, or (sim.cap_overflow = "diverged", the default) contacts lost at
+    # the cap (below)
+    diverged: jax.Array
     com_start: jax.Array  # (3,) centre of mass at t = 0 (after settling)
     com_end: jax.Array  # (3,) centre of mass at t = T
+    # bool: the contact cap may have dropped a contact with force (`Simulator.contact_overflow`)
+    contact_overflow: jax.Array
 
 
 def power(torque: jax.Array, cfg: ObjectiveConfig) -> jax.Array:
@@ -28,8 +32,10 @@ def power(torque: jax.Array, cfg: ObjectiveConfig) -> jax.Array:
 
 
 def score(com_start: jax.Array, com_end: jax.Array, work: jax.Array, diverged: jax.Array,
-          cfg: ObjectiveConfig) -> Score:
+          cfg: ObjectiveConfig, contact_overflow: jax.Array = False) -> Score:
     """Eqs. 4-6 from the centre of mass at 0 and T and the work W; f = inf when diverged.
+    `contact_overflow` is recorded as it is: whether it counts as diverged is the caller's
+    choice (`Rollout.finish`, SimConfig.cap_overflow).
 
     |d| is the horizontal travel (the paper's Figure 9 measures it on the floor plane), so the
     robot's sinkage into a soft floor does not count as movement.
@@ -42,4 +48,5 @@ def score(com_start: jax.Array, com_end: jax.Array, work: jax.Array, diverged: j
     V = displacement / T
     P = work / T
     f = cfg.A / V + cfg.B * P
-    return Score(displacement, V, work, P, jnp.where(diverged, jnp.inf, f), diverged, com_start, com_end)
+    return Score(displacement, V, work, P, jnp.where(diverged, jnp.inf, f), diverged, com_start, com_end,
+                 jnp.asarray(contact_overflow, bool))

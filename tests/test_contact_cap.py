@@ -1,0 +1,88 @@
+"""MJX's contact cap with its certificate (`physics.sim.pressing_contacts`,
+`Simulator.contact_overflow`): above the most contacts that press at once it changes nothing but
+the contacts' order, and at or below it the run is flagged and scored like a diverged one.
+
+An 8-link robot with 12 block slots a link (112 candidate contacts) keeps the three programs
+small; the 15-link robot at the default cap is checked against plain MuJoCo in
+tests/test_floor.py, which also asserts that the cap drops nothing there."""
+
+import dataclasses
+import warnings
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from snake_mjx.config import FloorConfig, ModelConfig, RobotConfig
+from snake_mjx.control.scripted import sidewinding_targets
+from snake_mjx.physics.sim import Simulator, pressing_contacts, trace_of
+from snake_mjx.rollout.loop import Carry, Rollout
+
+STEPS = 60  # 0.12 s from the straight robot's first touch: its contacts settle and slide
+BASE = ModelConfig(robot=RobotConfig(n_links=8), floor=FloorConfig(slots_per_link=12))
+
+
+def _run(cap: int):
+    """(sim, final state, StepTrace, contacts pressing after each step) of STEPS scripted steps."""
+    cfg = dataclasses.replace(BASE, sim=dataclasses.replace(BASE.sim, max_contact_points=cap))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)  # a cap this small warns on the soft floor
+        sim = Simulator(cfg)
+    mx = sim.model_for(sim.default_params)
+    targets = jnp.asarray(sidewinding_targets(STEPS, cfg.sim.timestep, sim.layout.n_joints))
+
+    def body(s, target):
+        s = sim.step(mx, s, target)
+        return s, (trace_of(sim, mx, s.data), pressing_contacts(s.data))
+
+    state, (trace, pressing) = jax.jit(lambda s: jax.lax.scan(body, s, targets))(jax.jit(sim.init)(mx))
+    return sim, state, trace, np.asarray(pressing)
+
+
+@pytest.fixture(scope="module")
+def uncapped():
+    return _run(0)
+
+
+def test_a_cap_above_the_pressing_contacts_changes_only_their_order(uncapped):
+    sim, state, trace, pressing = uncapped
+    candidates = state.data._impl.contact.dist.shape[0]
+    peak = int(pressing.max())
+    assert 0 < peak < candidates - 4  # room for a cap that binds and still drops nothing
+    assert not sim.cap_binds and not bool(sim.contact_overflow(state))  # no cap, no overflow
+    cap = peak + 2
+    capped_sim, capped, capped_trace, capped_pressing = _run(cap)
+    assert capped_sim.cap_binds and capped.data._impl.contact.dist.shape[0] == cap < candidates
+    assert int(capped.contact_peak) == int(capped_pressing.max())  # the state's peak is the steps' most
+    assert abs(int(capped.contact_peak) - peak) <= 1  # a contact at its margin may round either way
+    assert not bool(capped_sim.contact_overflow(capped))
+    np.testing.assert_allclose(capped_trace.com, trace.com, atol=1e-5)
+    np.testing.assert_allclose(capped_trace.joint_pos, trace.joint_pos, atol=1e-4)
+    # the support (the sum over links) to round-off; how it splits among the links is nearly
+    # indeterminate for a chain lying on many contacts, and 4 Newton iterations from a reordered
+    # sum land elsewhere in that near-null space (up to 19% of one link's s_i in one step), so each
+    # link's signal is compared over the run
+    weight = float(np.abs(trace.support_force).max())
+    np.testing.assert_allclose(capped_trace.support_force, trace.support_force, atol=1e-3 * weight)
+    mean = np.asarray(trace.tactile).mean(0)
+    print("per-link mean s_i, relative change", np.round(np.asarray(capped_trace.tactile).mean(0) / mean - 1, 4))
+    np.testing.assert_allclose(np.asarray(capped_trace.tactile).mean(0), mean, rtol=0.02)
+
+
+def test_a_cap_the_contacts_reach_is_flagged_and_scored_as_lost(uncapped):
+    """Reached, the cap is flagged; the rollout's score counts it as diverged (f = inf) under
+    the default cap_overflow, and as simulated under "scored" (runs of schema 7 and older)."""
+    cap = int(uncapped[3].max()) - 10
+    sim, capped, _, _ = _run(cap)
+    assert int(capped.contact_peak) >= cap and bool(sim.contact_overflow(capped))
+    link_com = capped.data.xipos[sim.layout.link_body]
+    carry = Carry(capped, None, jnp.asarray(5.0), jnp.asarray(True), jnp.asarray(STEPS), link_com - 0.1)
+    lost = Rollout(sim).finish(sim.model_for(sim.default_params), carry)
+    assert bool(lost.contact_overflow) and bool(lost.diverged) and float(lost.f) == np.inf
+    scored_cfg = dataclasses.replace(sim.cfg, sim=dataclasses.replace(sim.cfg.sim, cap_overflow="scored"))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)
+        scored_sim = Simulator(scored_cfg)
+    kept = Rollout(scored_sim).finish(scored_sim.model_for(scored_sim.default_params), carry)
+    assert bool(kept.contact_overflow) and not bool(kept.diverged) and np.isfinite(float(kept.f))
