@@ -38,7 +38,9 @@ def main(argv=None) -> None:
     a = p.parse_args(argv)
     cfg = ModelConfig(floor=FloorConfig(kind="soft"),
                       sim=SimConfig(solver=a.solver, iterations=a.iterations, max_contact_points=a.cap,
-                                    newton_hessian=a.newton_hessian))
+                                    newton_hessian=a.newton_hessian,
+                                    # scored as simulated at the cap, as when it was measured
+                                    cap_overflow="scored"))
     ro = Rollout(Simulator(cfg), objective=ObjectiveConfig(duration=1.0))
     paper = jnp.asarray(load_params(PAPER_SOFT), jnp.float32)
     scale = 1 + 0.2 * jax.random.normal(jax.random.PRNGKey(1), (8, 10))

@@ -12,8 +12,8 @@ experiments/results/optimizers_soft/<optimizer>/run_<seed>/ and resumes when re-
 cut off by a time limit continues in the next call. timing.csv records each generation's wall
 time (the first generation of a process includes its compile, and is flagged).
 
-`rescore` re-runs every search's best with the package defaults (dt 2 ms, every contact) from
-`--runs` perturbed initial CPG states, all in one batch, and writes rescored.json: a search's
+`rescore` re-runs every search's best with the package defaults (dt 2 ms, the certified contact
+cap) from `--runs` perturbed initial CPG states, all in one batch, and writes rescored.json: a search's
 own best f is its luckiest draw at dt 8 ms, the re-scored median is what it found.
 `make figures` turns both into docs/results.md's optimiser table and figure.
 """

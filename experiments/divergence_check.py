@@ -48,7 +48,7 @@ def main():
         t0 = time.perf_counter()
         score = jax.block_until_ready(run(params[np.array(group)], keys[np.array(group)]))
         for j, m in enumerate(group):
-            out["members"].append({"member": m, "diverged": bool(score.diverged[j]), "f": float(score.f[j]),
+            out["members"].append({"member": m, "diverged": bool(score.nonfinite[j]), "f": float(score.f[j]),
                                    "V": float(score.V[j]), "P": float(score.P[j]),
                                    "params": np.asarray(params[m]).round(6).tolist()})
         out["diverged"] = [r["member"] for r in out["members"] if r["diverged"]]

@@ -27,7 +27,8 @@ from snake_mjx.control.scripted import sidewinding_targets
 from snake_mjx.physics.sim import ChunkRunner, Simulator
 
 LEVERS = {
-    "default (Newton 4, 36 slots, no cap)": {},
+    # "no cap": every contact (the default before config schema 8; today's default is a cap of 384)
+    "default (Newton 4, 36 slots, no cap)": {"sim": {"max_contact_points": 0}},
     "contact cap 160": {"sim": {"max_contact_points": 160}},
     "cap 160 + 24 slots": {"sim": {"max_contact_points": 160}, "floor": {"slots_per_link": 24}},
     "CG 8 + cap 160 + 24 slots": {"sim": {"max_contact_points": 160, "solver": "CG", "iterations": 8},
@@ -48,7 +49,7 @@ LEVERS = {
     "CG 8 + cap 256 + dt 4 ms": {"sim": {"max_contact_points": 256, "solver": "CG", "iterations": 8,
                                          "timestep": 0.004}},
     # the arrow Newton solve (snake_mjx/solver/newton.py), the same iterates as "dense"
-    "arrow Newton (no cap)": {"sim": {"newton_hessian": "arrow"}},
+    "arrow Newton (no cap)": {"sim": {"newton_hessian": "arrow", "max_contact_points": 0}},
     "arrow Newton + cap 256": {"sim": {"newton_hessian": "arrow", "max_contact_points": 256}},
     "arrow Newton + cap 256 + Newton 2 + line search 3 + dt 4 ms": {
         "sim": {"newton_hessian": "arrow", "max_contact_points": 256, "iterations": 2,

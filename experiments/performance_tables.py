@@ -352,7 +352,8 @@ def trace_md() -> str:
 
 # The 2 s check of experiments/lever_fidelity.py (its JSON's row names), in the page's order.
 FIDELITY_ROWS = (
-    ("package default: arrow Newton 4 / line search 6, every contact, dt 2 ms", "arrow Newton (no cap)"),
+    ("arrow Newton 4 / line search 6, every contact, dt 2 ms (the package default but for its cap of 384)",
+     "arrow Newton (no cap)"),
     ("contact cap 256", "arrow Newton + cap 256"),
     ("contact cap 256, exact line search", "arrow Newton + cap 256 + exact line search"),
     ("contact cap 160 (MJX's dense Newton)", "contact cap 160"),

@@ -71,7 +71,7 @@ def main(argv=None) -> int:
     p.add_argument("--out", type=Path, default=RESULTS)
     p.add_argument("--floors", default="hard,soft", help="which floors to run, in order (hard is the quick one)")
     p.add_argument("--sim-defaults", action="store_true",
-                   help="re-score with the package's [sim] defaults (dt 2 ms, every contact), not the "
+                   help="re-score with the package's [sim] defaults (dt 2 ms, the certified contact cap), not the "
                         "searches' own speed levers; the floor, robot and CPG stay the searches'")
     a = p.parse_args(argv)
     floors = [f for f in a.floors.split(",") if f]

@@ -82,8 +82,10 @@ def main(argv=None) -> int:
           f"({res['seconds']:.1f} s on {res['device']})")
     print(f"{'run':>4} {'f':>10} {'V m/s':>9} {'P W':>9} {'|d| m':>8}")
     for i, r in enumerate(res["runs"]):
-        flag = ("  contacts lost at the cap (raise --max-contact-points)" if r.get("contact_overflow")
-                else "  diverged" if r["diverged"] else "")
+        flag = "".join([
+            "  non-finite" if r.get("nonfinite") else "",
+            "  lost contacts at the cap (raise it: --set sim.max_contact_points=N, 0: no cap)"
+            if r.get("contact_overflow") else ""]) or ("  diverged" if r["diverged"] else "")
         print(f"{i:4d} {r['f']:10.2f} {r['V']:9.4f} {r['P']:9.2f} {r['displacement']:8.3f}{flag}")
     m, s = res["mean"], res["std"]
     if m["f"] is not None:

@@ -72,7 +72,8 @@ def test_a_cap_above_the_pressing_contacts_changes_only_their_order(uncapped):
 
 def test_a_cap_the_contacts_reach_is_flagged_and_scored_as_lost(uncapped):
     """Reached, the cap is flagged; the rollout's score counts it as diverged (f = inf) under
-    the default cap_overflow, and as simulated under "scored" (runs of schema 7 and older)."""
+    the default cap_overflow, and under "scored" (runs of schema 7 and older) nothing is counted
+    and the run is scored as simulated."""
     cap = int(uncapped[3].max()) - 10
     sim, capped, _, _ = _run(cap)
     assert int(capped.contact_peak) >= cap and bool(sim.contact_overflow(capped))
@@ -80,9 +81,11 @@ def test_a_cap_the_contacts_reach_is_flagged_and_scored_as_lost(uncapped):
     carry = Carry(capped, None, jnp.asarray(5.0), jnp.asarray(True), jnp.asarray(STEPS), link_com - 0.1)
     lost = Rollout(sim).finish(sim.model_for(sim.default_params), carry)
     assert bool(lost.contact_overflow) and bool(lost.diverged) and float(lost.f) == np.inf
+    assert not bool(lost.nonfinite)  # lost at the cap, not a numerical divergence
     scored_cfg = dataclasses.replace(sim.cfg, sim=dataclasses.replace(sim.cfg.sim, cap_overflow="scored"))
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", UserWarning)
         scored_sim = Simulator(scored_cfg)
+    assert scored_sim.cap_binds and not scored_sim.certifies
     kept = Rollout(scored_sim).finish(scored_sim.model_for(scored_sim.default_params), carry)
-    assert bool(kept.contact_overflow) and not bool(kept.diverged) and np.isfinite(float(kept.f))
+    assert not bool(kept.contact_overflow) and not bool(kept.diverged) and np.isfinite(float(kept.f))

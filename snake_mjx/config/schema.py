@@ -233,10 +233,11 @@ class SimConfig:
     # constraint rows against the uncapped 2,308. The hard floor's 30 contacts never reach it.
     # Runs saved under schema version 7 or older ran uncapped (0) unless they set a cap.
     max_contact_points: int = 384
-    # What a rollout in which the cap may have dropped a contact with force scores
-    # (Score.contact_overflow records it either way): "diverged" counts it as diverged (f = inf),
-    # since its physics is not the floor's; "scored" scores it as simulated, lost contacts and
-    # all, as every run saved under schema version 7 or older did (so they resume as they ran).
+    # What a rollout in which the cap may have dropped a contact with force scores:
+    # "diverged" counts the pressing contacts each step (Score.contact_overflow) and scores such a
+    # run as diverged (f = inf), since its physics is not the floor's; "scored" counts nothing
+    # and scores every run as simulated, lost contacts and all: the program and the scores of
+    # every run saved under schema version 7 or older (so they resume as they ran).
     cap_overflow: str = "diverged"
 
     def __post_init__(self):

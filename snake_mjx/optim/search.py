@@ -142,10 +142,10 @@ class Search:
                  f"{cfg.floor.kind} floor, T = {cfg.objective.duration:g} s, generations "
                  f"{done}/{total}, on {where}{solve}")
         if cfg.floor.kind == "soft" and cfg.sim.max_contact_points > 0:
-            lost = ("counts as diverged" if cfg.sim.cap_overflow == "diverged"
-                    else "is scored as simulated (cap_overflow = 'scored')")
-            self.log(f"contact cap {cfg.sim.max_contact_points}: a run in which as many contacts press "
-                     f"at once {lost}")
+            self.log(f"contact cap {cfg.sim.max_contact_points}: " + (
+                "a run in which as many contacts press at once counts as diverged"
+                if cfg.sim.cap_overflow == "diverged" else
+                "not checked; every run scored as simulated (cap_overflow = 'scored')"))
         # A signal only sets a flag (an exception raised inside a running XLA computation, e.g.
         # in a host callback, would be lost in it); the loop stops at the next check: while
         # waiting for the device (the unfinished generation is dropped) or after a generation.

@@ -99,8 +99,8 @@ def bench_rollout(floor: str, population: int, duration: float, solver: str = "N
     return {"engine": "mjx-rollout", "floor": floor, **levers_of(sim.cfg), "population": population,
             "duration": duration, "first_call_s": first, "generation_s": run_s,
             "rollouts_per_s": population / run_s, "step_latency_ms": run_s / n_steps * 1e3,
-            "peak_bytes": mem, "diverged": int(jnp.sum(score.diverged)),
-            "contact_overflow": int(jnp.sum(score.contact_overflow)),
+            "peak_bytes": mem, "diverged": int(jnp.sum(score.nonfinite)),  # non-finite numbers
+            "contact_overflow": int(jnp.sum(score.contact_overflow)),  # lost contacts at the cap
             "gate_all_compiled": gate.all_ready}
 
 

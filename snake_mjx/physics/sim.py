@@ -31,7 +31,7 @@ class SimState(NamedTuple):
     # () int32: the most contacts pressing at once (dist below the pair's margin, so a row with
     # force) in one condim group, over every step so far (`pressing_contacts`): what a contact
     # cap must stay above to drop nothing (`Simulator.contact_overflow`); counted only where the
-    # cap binds (Simulator.cap_binds), 0 elsewhere
+    # cap binds and is certified (Simulator.certifies), 0 elsewhere
     contact_peak: jax.Array
 
 
@@ -47,6 +47,16 @@ def candidate_contacts(mx: mjx.Model) -> dict[int, int]:
         ncon = collision_driver._COLLISION_FUNC[key.types].ncon
         counts[key.condim] = counts.get(key.condim, 0) + ncon * len(pairs)
     return counts
+
+
+def _check_one_margin(m) -> None:
+    """The certificate ranks contacts by depth (as the cap does) and counts those below their
+    margin: sound when every contact has the same margin and gap, as the package's models have
+    (0 and 0). A ValueError otherwise."""
+    margins = np.concatenate([m.pair_margin - m.pair_gap, m.geom_margin - m.geom_gap])
+    if margins.size and np.ptp(margins) > 0:
+        raise ValueError("a contact cap's check needs one margin - gap for every contact; this model has "
+                         f"{np.unique(margins)} (set sim.max_contact_points = 0, or cap_overflow = 'scored')")
 
 
 def pressing_contacts(d: mjx.Data) -> jax.Array:
@@ -82,9 +92,9 @@ class Simulator:
             warnings.warn(
                 f"max_contact_points = {cfg.sim.max_contact_points} on the soft floor: MJX keeps only "
                 "the deepest contacts, the ground's included, and a robot at rest presses more "
-                "(201 at E = 8.75e3 Pa, 371 at 1e3; experiments/results/cap_static.json), so every "
-                "rollout reaches the cap (Score.contact_overflow; with cap_overflow = 'diverged', "
-                "the default, it scores f = inf). "
+                "(201 at E = 8.75e3 Pa, 371 at 1e3; experiments/results/cap_static.json), so on "
+                "these floors every rollout reaches the cap (Score.contact_overflow; with "
+                "cap_overflow = 'diverged', the default, it scores f = inf). "
                 f"{MIN_SOFT_CAP} or more keeps them; 0 keeps every contact.", UserWarning, stacklevel=2)
         if cfg.floor.kind == "soft" and cfg.sim.timestep > MAX_SOFT_TIMESTEP + 1e-12:
             warnings.warn(
@@ -106,6 +116,11 @@ class Simulator:
         # anything to certify, and only then does a step count its pressing contacts (a step
         # whose program is otherwise unchanged keeps its bits: tests/test_render.py)
         self.cap_binds = 0 < self.contact_cap < max(candidate_contacts(self.mx).values(), default=0)
+        # the certificate: counted where the cap binds, unless cap_overflow = "scored" (the
+        # program, and the scores, of runs saved before the cap had one)
+        self.certifies = self.cap_binds and cfg.sim.cap_overflow == "diverged"
+        if self.certifies:
+            _check_one_margin(self.mj_model)
         # the diagonal part of the arrow split: the block slots' slides (none on the hard floor)
         # and the servo references (world children too, each touched by its servo's row alone),
         # so that the dense part is the robot's own 20 dofs, not 34 (docs/design.md, "The arrow
@@ -174,16 +189,16 @@ class Simulator:
 
     def _peak(self, peak: jax.Array, d: mjx.Data) -> jax.Array:
         """SimState.contact_peak after a step whose contacts `d` holds (counted where the cap
-        binds; held at 0 elsewhere)."""
-        return jnp.maximum(peak, pressing_contacts(d)) if self.cap_binds else peak
+        binds and is certified; held at 0 elsewhere)."""
+        return jnp.maximum(peak, pressing_contacts(d)) if self.certifies else peak
 
     def contact_overflow(self, state: SimState) -> jax.Array:
         """() bool: the contact cap may have dropped a contact with force in some step so far
         (as many contacts pressed as the cap keeps: `pressing_contacts`). Never with no cap,
-        or with one that every condim group fits under (the hard floor's 30 contacts).
-        A rollout that overflows is scored like a diverged one (f = inf) unless
-        SimConfig.cap_overflow says "scored" (`Rollout.finish`)."""
-        if not self.cap_binds:
+        with one that every condim group fits under (the hard floor's 30 contacts), or with
+        SimConfig.cap_overflow = "scored" (nothing is counted then). A rollout that overflows is
+        scored like a diverged one (f = inf: `Rollout.finish`)."""
+        if not self.certifies:
             return jnp.zeros((), bool)
         return state.contact_peak >= self.contact_cap
 

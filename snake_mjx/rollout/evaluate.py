@@ -72,7 +72,8 @@ def evaluate(floor: str, params: np.ndarray, *, runs: int = 5, seed: int = 0, du
     score = jax.device_get(score)
     seconds = time.perf_counter() - t0
     rows = [{k: float(getattr(score, k)[i]) for k in FIELDS} | {"diverged": bool(score.diverged[i]),
-                                                         "contact_overflow": bool(score.contact_overflow[i])}
+                                                         "contact_overflow": bool(score.contact_overflow[i]),
+                                                         "nonfinite": bool(score.nonfinite[i])}
             for i in range(runs)]
     ok = [r for r in rows if not r["diverged"]]
     mean = {k: float(np.mean([r[k] for r in ok])) if ok else None for k in FIELDS}

@@ -17,13 +17,14 @@ class Score(NamedTuple):
     W: jax.Array  # J, Eq. 7
     P: jax.Array  # W, Eq. 6
     f: jax.Array  # Eq. 4 (inf for a diverged simulation)
-    # bool: non-finite numbers, or (sim.cap_overflow = "diverged", the default) contacts lost at
-    # the cap (below)
+    # bool: scored as lost (f = inf): non-finite numbers (`nonfinite`), or contacts lost at the
+    # cap (`contact_overflow`) under sim.cap_overflow = "diverged", the default
     diverged: jax.Array
     com_start: jax.Array  # (3,) centre of mass at t = 0 (after settling)
     com_end: jax.Array  # (3,) centre of mass at t = T
     # bool: the contact cap may have dropped a contact with force (`Simulator.contact_overflow`)
     contact_overflow: jax.Array
+    nonfinite: jax.Array  # bool: the simulation produced non-finite numbers
 
 
 def power(torque: jax.Array, cfg: ObjectiveConfig) -> jax.Array:
@@ -31,22 +32,24 @@ def power(torque: jax.Array, cfg: ObjectiveConfig) -> jax.Array:
     return jnp.sum(jnp.abs(cfg.supply_voltage * cfg.current_per_torque * torque), axis=-1)
 
 
-def score(com_start: jax.Array, com_end: jax.Array, work: jax.Array, diverged: jax.Array,
-          cfg: ObjectiveConfig, contact_overflow: jax.Array = False) -> Score:
-    """Eqs. 4-6 from the centre of mass at 0 and T and the work W; f = inf when diverged.
-    `contact_overflow` is recorded as it is: whether it counts as diverged is the caller's
-    choice (`Rollout.finish`, SimConfig.cap_overflow).
+def score(com_start: jax.Array, com_end: jax.Array, work: jax.Array, nonfinite: jax.Array,
+          cfg: ObjectiveConfig, contact_overflow: jax.Array = False, overflow_diverges: bool = False) -> Score:
+    """Eqs. 4-6 from the centre of mass at 0 and T and the work W; f = inf when diverged: when
+    the simulation went non-finite (`nonfinite`, or non-finite travel or work), or when the
+    contact cap overflowed and `overflow_diverges` (SimConfig.cap_overflow, `Rollout.finish`).
 
     |d| is the horizontal travel (the paper's Figure 9 measures it on the floor plane), so the
     robot's sinkage into a soft floor does not count as movement.
     """
     T = cfg.duration
     displacement = jnp.linalg.norm((com_end - com_start)[:2])
-    diverged = diverged | ~jnp.isfinite(displacement) | ~jnp.isfinite(work)
+    nonfinite = nonfinite | ~jnp.isfinite(displacement) | ~jnp.isfinite(work)
+    contact_overflow = jnp.asarray(contact_overflow, bool)
+    diverged = nonfinite | contact_overflow if overflow_diverges else nonfinite
     displacement = jnp.where(diverged, 0.0, displacement)
     work = jnp.where(diverged, jnp.inf, work)
     V = displacement / T
     P = work / T
     f = cfg.A / V + cfg.B * P
     return Score(displacement, V, work, P, jnp.where(diverged, jnp.inf, f), diverged, com_start, com_end,
-                 jnp.asarray(contact_overflow, bool))
+                 contact_overflow, nonfinite)
