@@ -2,7 +2,7 @@
 `Simulator.contact_overflow`): above the most contacts that press at once it changes nothing but
 the contacts' order, and at or below it the run is flagged and scored like a diverged one.
 
-An 8-link robot with 12 block slots a link (112 candidate contacts) keeps the three programs
+A 4-link robot with 12 block slots a link (56 candidate contacts) keeps the three programs
 small; the 15-link robot at the default cap is checked against plain MuJoCo in
 tests/test_floor.py, which also asserts that the cap drops nothing there."""
 
@@ -20,7 +20,7 @@ from snake_mjx.physics.sim import Simulator, pressing_contacts, trace_of
 from snake_mjx.rollout.loop import Carry, Rollout
 
 STEPS = 60  # 0.12 s from the straight robot's first touch: its contacts settle and slide
-BASE = ModelConfig(robot=RobotConfig(n_links=8), floor=FloorConfig(slots_per_link=12))
+BASE = ModelConfig(robot=RobotConfig(n_links=4), floor=FloorConfig(slots_per_link=12))
 
 
 def _run(cap: int):
