@@ -82,10 +82,9 @@ def main(argv=None) -> int:
           f"({res['seconds']:.1f} s on {res['device']})")
     print(f"{'run':>4} {'f':>10} {'V m/s':>9} {'P W':>9} {'|d| m':>8}")
     for i, r in enumerate(res["runs"]):
-        flag = "".join([
-            "  non-finite" if r.get("nonfinite") else "",
+        flag = ("  non-finite" if r["nonfinite"] else "") + (
             "  lost contacts at the cap (raise it: --set sim.max_contact_points=N, 0: no cap)"
-            if r.get("contact_overflow") else ""]) or ("  diverged" if r["diverged"] else "")
+            if r["contact_overflow"] else "")
         print(f"{i:4d} {r['f']:10.2f} {r['V']:9.4f} {r['P']:9.2f} {r['displacement']:8.3f}{flag}")
     m, s = res["mean"], res["std"]
     if m["f"] is not None:

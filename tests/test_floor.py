@@ -27,10 +27,11 @@ PRESSED = 5e-4  # m: a block compressed more than this is in the footprint
 def assert_no_contact_lost(sim, state):
     """The default contact cap dropped no contact with force (`Simulator.contact_overflow`): in
     every step fewer contacts pressed than it keeps."""
-    assert sim.contact_cap == CFG.sim.max_contact_points > 0  # the package default, a real cap
+    cap = sim.cfg.sim.max_contact_points
+    assert cap == CFG.sim.max_contact_points > 0 and sim.certifies  # the package default, a real cap
     peak = int(state.contact_peak)
-    print(f"contacts pressing at most {peak} of the cap's {sim.contact_cap}")
-    assert 0 < peak < sim.contact_cap and not bool(sim.contact_overflow(state))
+    print(f"contacts pressing at most {peak} of the cap's {cap}")
+    assert 0 < peak < cap and not bool(sim.contact_overflow(state))
 
 
 @pytest.fixture(scope="module")

@@ -92,7 +92,7 @@ def bench_c(floor: str, steps: int, processes: int) -> dict:
             "model": "same MJCF" if floor == "hard" else "full static field 1.8 m x 0.8 m"}
 
 
-# ---- the fair soft-floor pool: the near-robot floor in plain MuJoCo ---------------------------
+# ---- the fair pool: the MJX model's own MJCF in plain MuJoCo (soft: the near-robot floor) ------
 def c_pool_config(solver: str, iterations: int, floor: str = "soft"):
     """The floor's ModelConfig under a plain-MuJoCo solver setting (MuJoCo runs float64)."""
     import dataclasses
@@ -109,7 +109,7 @@ def _c_pool_rollout_worker(args) -> tuple[float, float, int]:
 
     from snake_mjx.config import CPGConfig, ObjectiveConfig
     from snake_mjx.control.params import load_params
-    from snake_mjx.physics.host_pool import HostPool, tactile_host
+    from snake_mjx.physics.host_pool import host_pool_for, tactile_host
     from snake_mjx.physics.model import build_model
     from snake_mjx.rollout.reference import cpg_rollout_c
 
@@ -119,7 +119,7 @@ def _c_pool_rollout_worker(args) -> tuple[float, float, int]:
     dt = cfg.sim.timestep
     n_settle = int(round(ObjectiveConfig().settle_time / dt))
     n = int(round(duration / dt))
-    pool = HostPool(lay, cfg.floor, cfg.robot) if floor == "soft" else None
+    pool = host_pool_for(lay, cfg.floor, cfg.robot)
     timing = {}
     t0 = time.perf_counter()
     params = load_params(TABLE1_SOFT if floor == "soft" else TABLE1_HARD)

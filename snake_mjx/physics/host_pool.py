@@ -19,6 +19,11 @@ from snake_mjx.config import FloorConfig, RobotConfig
 from snake_mjx.physics.model import PARK_HEIGHT, Layout
 
 
+def host_pool_for(layout: Layout, floor: FloorConfig, robot: RobotConfig) -> HostPool | None:
+    """The floor's host pool: the near-robot block pool on the soft floor, None on the hard one."""
+    return HostPool(layout, floor, robot) if floor.kind == "soft" else None
+
+
 class HostPool:
     """`floor.Pool` on the host: `update(m, d)` moves the slots' blocks for the pose in `d`."""
 

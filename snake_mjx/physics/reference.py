@@ -159,14 +159,13 @@ def run_targets_pool_c(cfg: ModelConfig, targets, pool_out: list | None = None):
     hard floor the same model as MJX's. Returns (com (T, 3), tactile (T, n_links), model, data,
     layout) after every step, as `run_targets_c`, the sensors vectorised (`tactile_host`). The
     pool (its diagnostics) is appended to `pool_out` if given."""
-    from snake_mjx.physics.host_pool import HostPool, tactile_host
+    from snake_mjx.physics.host_pool import host_pool_for, tactile_host
     from snake_mjx.physics.model import build_model
 
     m, lay = build_model(cfg)
     d = mujoco.MjData(m)
-    pool = None
-    if cfg.floor.kind == "soft":
-        pool = HostPool(lay, cfg.floor, cfg.robot)
+    pool = host_pool_for(lay, cfg.floor, cfg.robot)
+    if pool is not None:
         pool.start(m, d)
         if pool_out is not None:
             pool_out.append(pool)

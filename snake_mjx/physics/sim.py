@@ -111,11 +111,10 @@ class Simulator:
             Pool(self.layout, cfg.floor, cfg.robot) if cfg.floor.kind == "soft" else None
         )
         self.default_params = floor_params(cfg.floor, cfg.robot)
-        self.contact_cap = cfg.sim.max_contact_points  # 0: none
         # whether the cap keeps fewer contacts than some condim group has: only then is there
         # anything to certify, and only then does a step count its pressing contacts (a step
         # whose program is otherwise unchanged keeps its bits: tests/test_render.py)
-        self.cap_binds = 0 < self.contact_cap < max(candidate_contacts(self.mx).values(), default=0)
+        self.cap_binds = 0 < cfg.sim.max_contact_points < max(candidate_contacts(self.mx).values(), default=0)
         # the certificate: counted where the cap binds, unless cap_overflow = "scored" (the
         # program, and the scores, of runs saved before the cap had one)
         self.certifies = self.cap_binds and cfg.sim.cap_overflow == "diverged"
@@ -200,7 +199,7 @@ class Simulator:
         scored like a diverged one (f = inf: `Rollout.finish`)."""
         if not self.certifies:
             return jnp.zeros((), bool)
-        return state.contact_peak >= self.contact_cap
+        return state.contact_peak >= self.cfg.sim.max_contact_points
 
 
 def without_dense_jacobian(d: mjx.Data) -> mjx.Data:

@@ -162,9 +162,9 @@ class Rollout:
     def finish(self, mx, carry: Carry) -> Score:
         lay = self.sim.layout
         com_start = links_com(lay, mx, carry.link_com_start)
-        # a run that lost contacts at the cap: its physics is not the floor's
+        # a run that lost contacts at the cap scores as diverged: its physics is not the floor's
         return score(com_start, robot_com(lay, mx, carry.sim.data), carry.work, ~carry.finite, self.objective,
-                     self.sim.contact_overflow(carry.sim), self.sim.cfg.sim.cap_overflow == "diverged")
+                     self.sim.contact_overflow(carry.sim))
 
     def population(self, params: jax.Array, keys: jax.Array, floor: Optional[FloorParams] = None,
                    feedback: bool = True) -> Score:

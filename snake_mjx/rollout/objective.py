@@ -33,10 +33,11 @@ def power(torque: jax.Array, cfg: ObjectiveConfig) -> jax.Array:
 
 
 def score(com_start: jax.Array, com_end: jax.Array, work: jax.Array, nonfinite: jax.Array,
-          cfg: ObjectiveConfig, contact_overflow: jax.Array = False, overflow_diverges: bool = False) -> Score:
+          cfg: ObjectiveConfig, contact_overflow: jax.Array = False) -> Score:
     """Eqs. 4-6 from the centre of mass at 0 and T and the work W; f = inf when diverged: when
     the simulation went non-finite (`nonfinite`, or non-finite travel or work), or when the
-    contact cap overflowed and `overflow_diverges` (SimConfig.cap_overflow, `Rollout.finish`).
+    contact cap overflowed (`Simulator.contact_overflow`, which reports one only under
+    SimConfig.cap_overflow = "diverged").
 
     |d| is the horizontal travel (the paper's Figure 9 measures it on the floor plane), so the
     robot's sinkage into a soft floor does not count as movement.
@@ -45,7 +46,7 @@ def score(com_start: jax.Array, com_end: jax.Array, work: jax.Array, nonfinite: 
     displacement = jnp.linalg.norm((com_end - com_start)[:2])
     nonfinite = nonfinite | ~jnp.isfinite(displacement) | ~jnp.isfinite(work)
     contact_overflow = jnp.asarray(contact_overflow, bool)
-    diverged = nonfinite | contact_overflow if overflow_diverges else nonfinite
+    diverged = nonfinite | contact_overflow
     displacement = jnp.where(diverged, 0.0, displacement)
     work = jnp.where(diverged, jnp.inf, work)
     V = displacement / T
