@@ -83,7 +83,8 @@ def main(argv=None) -> int:
     print(f"{'run':>4} {'f':>10} {'V m/s':>9} {'P W':>9} {'|d| m':>8}")
     for i, r in enumerate(res["runs"]):
         flag = ("  non-finite" if r["nonfinite"] else "") + (
-            "  lost contacts at the cap (raise it: --set sim.max_contact_points=N, 0: no cap)"
+            "  lost contacts at the contact cap or a link's block slots (raise --set "
+            "sim.max_contact_points=N, 0: no cap, or floor.slots_per_link)"
             if r["contact_overflow"] else "")
         print(f"{i:4d} {r['f']:10.2f} {r['V']:9.4f} {r['P']:9.2f} {r['displacement']:8.3f}{flag}")
     m, s = res["mean"], res["std"]

@@ -1,10 +1,13 @@
 """MJX's contact cap with its certificate (`physics.sim.pressing_contacts`,
-`Simulator.contact_overflow`): above the most contacts that press at once it changes nothing but
-the contacts' order, and at or below it the run is flagged and scored like a diverged one.
+`Simulator.cap_overflow`): above the most contacts that press at once it changes nothing but
+the contacts' order, and at or below it the run is flagged and scored like a diverged one; and
+the block slots' (`PoolState.lost`, `Simulator.slots_overflow`).
 
 A 4-link robot with 12 block slots a link (56 candidate contacts) keeps the three programs
-small; the 15-link robot at the default cap is checked against plain MuJoCo in
-tests/test_floor.py, which also asserts that the cap drops nothing there."""
+small. Its slots are too few for its gait (in 60 steps up to 25 cells touch a link), which the
+slots' certificate flags; the cap's tests compare it with itself uncapped, so that does not
+matter to them. The 15-link robot at the package's defaults is checked against plain MuJoCo in
+tests/test_floor.py, which also asserts that neither the cap nor the slots drop anything there."""
 
 import dataclasses
 import warnings
@@ -50,13 +53,15 @@ def test_a_cap_above_the_pressing_contacts_changes_only_their_order(uncapped):
     candidates = state.data._impl.contact.dist.shape[0]
     peak = int(pressing.max())
     assert 0 < peak < candidates - 4  # room for a cap that binds and still drops nothing
-    assert not sim.cap_binds and not bool(sim.contact_overflow(state))  # no cap, no overflow
+    assert not sim.cap_binds and not bool(sim.cap_overflow(state))  # no cap, no overflow
+    # but this robot's 12 slots a link are too few for its gait: flagged, the run scored as lost
+    assert int(state.pool.lost) > 0 and bool(sim.slots_overflow(state)) and bool(sim.contact_overflow(state))
     cap = peak + 2
     capped_sim, capped, capped_trace, capped_pressing = _run(cap)
     assert capped_sim.cap_binds and capped.data._impl.contact.dist.shape[0] == cap < candidates
     assert int(capped.contact_peak) == int(capped_pressing.max())  # the state's peak is the steps' most
     assert abs(int(capped.contact_peak) - peak) <= 1  # a contact at its margin may round either way
-    assert not bool(capped_sim.contact_overflow(capped))
+    assert not bool(capped_sim.cap_overflow(capped))
     np.testing.assert_allclose(capped_trace.com, trace.com, atol=1e-5)
     np.testing.assert_allclose(capped_trace.joint_pos, trace.joint_pos, atol=1e-4)
     # the support (the sum over links) to round-off; how it splits among the links is nearly
@@ -76,7 +81,7 @@ def test_a_cap_the_contacts_reach_is_flagged_and_scored_as_lost(uncapped):
     and the run is scored as simulated."""
     cap = int(uncapped[3].max()) - 10
     sim, capped, _, _ = _run(cap)
-    assert int(capped.contact_peak) >= cap and bool(sim.contact_overflow(capped))
+    assert int(capped.contact_peak) >= cap and bool(sim.cap_overflow(capped))
     link_com = capped.data.xipos[sim.layout.link_body]
     carry = Carry(capped, None, jnp.asarray(5.0), jnp.asarray(True), jnp.asarray(STEPS), link_com - 0.1)
     lost = Rollout(sim).finish(sim.model_for(sim.default_params), carry)
@@ -89,3 +94,34 @@ def test_a_cap_the_contacts_reach_is_flagged_and_scored_as_lost(uncapped):
     assert scored_sim.cap_binds and not scored_sim.certifies
     kept = Rollout(scored_sim).finish(scored_sim.model_for(scored_sim.default_params), carry)
     assert not bool(kept.contact_overflow) and not bool(kept.diverged) and np.isfinite(float(kept.f))
+
+
+def test_a_link_touched_by_more_cells_than_its_slots_is_flagged():
+    """The block slots are a cap too: a link that more cells touch at rest than it has slots
+    loses contacts with force (`PoolState.lost`), which the device pool and the host pool count
+    alike and `Simulator.contact_overflow` flags under the default cap_overflow (not under
+    "scored"). Only the pool's update runs here (no physics step)."""
+    import mujoco
+    from mujoco import mjx
+
+    from snake_mjx.physics.host_pool import HostPool
+    from snake_mjx.physics.sim import SimState
+
+    lost = {}
+    for slots in (2, 12):
+        cfg = dataclasses.replace(BASE, floor=dataclasses.replace(BASE.floor, slots_per_link=slots))
+        sim = Simulator(cfg)
+        mx = sim.model_for(sim.default_params)
+        d, pool = jax.jit(lambda mx: sim.pool.update(mjx.kinematics(mx, mjx.make_data(mx)), sim.pool.init()))(mx)
+        host = HostPool(sim.layout, cfg.floor, cfg.robot)
+        m, d_host = sim.mj_model, mujoco.MjData(sim.mj_model)
+        mujoco.mj_kinematics(m, d_host)
+        host.update(m, d_host)
+        assert host.lost == int(pool.lost)
+        state = SimState(d, pool, jnp.zeros((), jnp.int32))
+        lost[slots] = int(pool.lost), bool(sim.contact_overflow(state))
+        scored = dataclasses.replace(cfg, sim=dataclasses.replace(cfg.sim, cap_overflow="scored"))
+        assert not bool(Simulator(scored).contact_overflow(state))  # nothing counted
+    print("cells touching a link beyond its slots, flagged:", lost)
+    assert lost[2][0] > 0 and lost[2][1]
+    assert lost[12] == (0, False)

@@ -25,13 +25,14 @@ PRESSED = 5e-4  # m: a block compressed more than this is in the footprint
 
 
 def assert_no_contact_lost(sim, state):
-    """The default contact cap dropped no contact with force (`Simulator.contact_overflow`): in
-    every step fewer contacts pressed than it keeps."""
+    """Neither the default contact cap nor the block slots dropped a contact with force
+    (`Simulator.contact_overflow`): in every step fewer contacts pressed than the cap keeps, and
+    no link was touched at rest by more cells than it has slots."""
     cap = sim.cfg.sim.max_contact_points
     assert cap == CFG.sim.max_contact_points > 0 and sim.certifies  # the package default, a real cap
     peak = int(state.contact_peak)
     print(f"contacts pressing at most {peak} of the cap's {cap}")
-    assert 0 < peak < cap and not bool(sim.contact_overflow(state))
+    assert 0 < peak < cap and int(state.pool.lost) == 0 and not bool(sim.contact_overflow(state))
 
 
 @pytest.fixture(scope="module")
@@ -230,4 +231,4 @@ def test_the_near_robot_floor_in_plain_mujoco_matches_the_full_field(motion_targ
     print("near-robot floor in C against the full field:", fid)
     assert fid["com_deviation_over_path"] < 0.10
     assert fid["min_tactile_corr"] >= 0.9 and fid["max_mean_tactile_error"] < 0.10
-    assert pools[0].overflow == 0 and pools[0].entered_in_contact == 0
+    assert pools[0].overflow == 0 and pools[0].lost == 0 and pools[0].entered_in_contact == 0

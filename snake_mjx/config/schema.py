@@ -162,7 +162,7 @@ class FloorConfig:
 SOLVER_LOOPS = ("while", "unrolled_linesearch", "unrolled")  # SimConfig.solver_loop, newton.solve
 LINE_SEARCHES = ("zoom", "exact")  # SimConfig.line_search: MJX's zoom, or linesearch.exact_linesearch
 SCHUR_SOLVES = ("cholesky", "fused")  # SimConfig.schur_solve: cho_factor/cho_solve, or cholesky_kernel
-CAP_OVERFLOWS = ("diverged", "scored")  # SimConfig.cap_overflow: what a run that reached the cap scores
+CAP_OVERFLOWS = ("diverged", "scored")  # SimConfig.cap_overflow: what a run that lost a contact scores
 # What SimConfig's "auto" solver_loop and line_search become on each JAX backend: the fastest
 # measured there, the same Newton iterates either way (tests/test_newton.py). On an H200 the soft
 # step at batch 256 took 4.23 ms with MJX's loops, 4.05 with the exact line search, 3.56 with it
@@ -233,7 +233,8 @@ class SimConfig:
     # constraint rows against the uncapped 2,308. The hard floor's 30 contacts never reach it.
     # Runs saved under schema version 7 or older ran uncapped (0) unless they set a cap.
     max_contact_points: int = 384
-    # What a rollout in which the cap may have dropped a contact with force scores:
+    # What a rollout in which the cap may have dropped a contact with force scores (or the block
+    # pool did: more cells touched a link at rest than it has slots, `floor.slots_per_link`):
     # "diverged" counts the pressing contacts each step (Score.contact_overflow) and scores such a
     # run as diverged (f = inf), since its physics is not the floor's; "scored" counts nothing
     # and scores every run as simulated, lost contacts and all: the program and the scores of

@@ -141,9 +141,10 @@ class Search:
                  f"individuals on the "
                  f"{cfg.floor.kind} floor, T = {cfg.objective.duration:g} s, generations "
                  f"{done}/{total}, on {where}{solve}")
-        if cfg.floor.kind == "soft" and cfg.sim.max_contact_points > 0:
-            self.log(f"contact cap {cfg.sim.max_contact_points}: " + (
-                "a run in which as many contacts press at once counts as diverged"
+        if cfg.floor.kind == "soft":
+            cap = cfg.sim.max_contact_points
+            self.log(f"contact cap {cap or 'none'}, {cfg.floor.slots_per_link} block slots a link: " + (
+                "a run that loses a contact with force at either counts as diverged"
                 if cfg.sim.cap_overflow == "diverged" else
                 "not checked; every run scored as simulated (cap_overflow = 'scored')"))
         # A signal only sets a flag (an exception raised inside a running XLA computation, e.g.

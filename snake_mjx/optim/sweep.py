@@ -187,8 +187,9 @@ def evaluate_rows(cfg: SearchConfig, floors: list[Floor], params, runs: int, see
             row["diverged"] = int((~ok).sum())
             lost = int(np.sum(np.asarray(score.contact_overflow[i])))
             if lost and log is not None:  # counted among the diverged: say why
-                log(f"{fl.name}: {lost} run(s) reached the contact cap of {gcfg.sim.max_contact_points} "
-                    "(more contacts pressed at once; raise --set sim.max_contact_points, 0: no cap)")
+                log(f"{fl.name}: {lost} run(s) lost contacts with force at the contact cap of "
+                    f"{gcfg.sim.max_contact_points} or at a link's {gcfg.floor.slots_per_link} block slots "
+                    "(raise --set sim.max_contact_points, 0: no cap, or floor.slots_per_link)")
             rows.append(row)
     return rows
 

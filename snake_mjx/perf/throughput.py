@@ -46,6 +46,7 @@ def bench_mjx(floor: str, batch: int, steps: int, solver: str = "CG", gate: Timi
     pool = {}
     if state.pool is not None:  # what fewer slots cost: cells in reach without a block
         pool = {"pool_overflow_max": int(jnp.max(state.pool.overflow)),
+                "pool_lost_max": int(jnp.max(state.pool.lost)),
                 "entered_in_contact_mean": float(jnp.mean(state.pool.entered_in_contact))}
     # the cap's certificate: fewer pressing than it keeps in every step, nothing with force dropped
     contacts = {"contact_peak_max": int(jnp.max(state.contact_peak)),
@@ -100,7 +101,7 @@ def bench_rollout(floor: str, population: int, duration: float, solver: str = "N
             "duration": duration, "first_call_s": first, "generation_s": run_s,
             "rollouts_per_s": population / run_s, "step_latency_ms": run_s / n_steps * 1e3,
             "peak_bytes": mem, "diverged": int(jnp.sum(score.nonfinite)),  # non-finite numbers
-            "contact_overflow": int(jnp.sum(score.contact_overflow)),  # lost contacts at the cap
+            "contact_overflow": int(jnp.sum(score.contact_overflow)),  # lost contacts: cap or slots
             "gate_all_compiled": gate.all_ready}
 
 

@@ -21,9 +21,11 @@ each step, before `mjx.step`:
    now (found through the previous step's cell -> slot maps); a cell that enters the pool enters at
    rest. Slots with no cell are parked far below.
 
-`PoolState` carries the maps and two diagnostics that tests hold at zero: `overflow` (in-reach
-cells that found no slot) and `entered_in_contact` (cells that entered the pool already touched by
-the robot, which would start at rest while compressed).
+`PoolState` carries the maps and three diagnostics: `overflow` (in-reach cells that found no
+slot, the capture margin's included), `lost` (cells that touch a link at rest and found no slot:
+contacts with force the pool dropped, which `Simulator.contact_overflow` flags) and
+`entered_in_contact` (cells that entered the pool already touched by the robot, which would start
+at rest while compressed). Tests hold all three at zero on the default floors.
 """
 
 from __future__ import annotations
@@ -118,6 +120,7 @@ class PoolState(NamedTuple):
     cell: jax.Array  # (n_links, S, 2) world cell of each slot
     active: jax.Array  # (n_links, S) slot holds a cell
     overflow: jax.Array  # () most in-reach cells without a slot, over all steps
+    lost: jax.Array  # () most cells touching a link at rest without a slot, over all steps
     entered_in_contact: jax.Array  # () cells that entered while already touched, summed
     block_pos: jax.Array  # (n_links, S, 3) body position of each slot's block (q = 0)
 
@@ -161,6 +164,7 @@ class Pool:
             cell=jnp.zeros((n, S, 2), jnp.int32),
             active=jnp.zeros((n, S), bool),
             overflow=jnp.zeros((), jnp.int32),
+            lost=jnp.zeros((), jnp.int32),
             entered_in_contact=jnp.zeros((), jnp.int32),
             block_pos=jnp.zeros((n, S, 3)).at[..., 2].set(PARK_HEIGHT),
         )
@@ -188,6 +192,10 @@ class Pool:
         neg_top, idx = jax.lax.top_k(-score, S)  # nearest first, (n, S)
         active = jnp.isfinite(neg_top)
         overflow = jnp.maximum(jnp.sum(in_reach, axis=1) - S, 0).max()
+        # the slots take the nearest cells first, so a touching cell is left out only when more
+        # cells touch the link than it has slots
+        touching = in_reach & (own_dist < self.contact_reach)
+        lost = jnp.maximum(jnp.sum(touching, axis=1) - S, 0).max()
         new_cell = jnp.take_along_axis(cells, idx[..., None], axis=1)  # (n, S, 2)
         slot_ids = jnp.broadcast_to(jnp.arange(S, dtype=jnp.int32), (n, S))
         flat_map = jnp.full((n, W * W), -1, jnp.int32)
@@ -224,6 +232,7 @@ class Pool:
             cell=new_cell,
             active=active,
             overflow=jnp.maximum(state.overflow, overflow.astype(jnp.int32)),
+            lost=jnp.maximum(state.lost, lost.astype(jnp.int32)),
             entered_in_contact=state.entered_in_contact + entered_in_contact.astype(jnp.int32),
             block_pos=block_pos,
         )

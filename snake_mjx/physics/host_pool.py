@@ -41,6 +41,7 @@ class HostPool:
         self.cell = np.zeros((n, S, 2), np.int64)  # world cell of each slot
         self.active = np.zeros((n, S), bool)  # slot holds a cell
         self.overflow = 0  # most in-reach cells without a slot, over all steps (tests: 0)
+        self.lost = 0  # most cells touching a link at rest without a slot, over all steps (tests: 0)
         self.entered_in_contact = 0  # cells that entered already touched, summed (tests: 0)
         self._qpos = layout.block_qpos.ravel()
         self._dof = layout.block_dof.ravel()
@@ -83,6 +84,8 @@ class HostPool:
         idx = np.argsort(score, axis=1, kind="stable")[:, :S]  # nearest first, ties by index
         active = np.isfinite(np.take_along_axis(score, idx, 1))
         self.overflow = max(self.overflow, int(np.maximum(in_reach.sum(1) - S, 0).max()))
+        touching = in_reach & (own_dist < self.contact_reach)  # left out only past S (nearest first)
+        self.lost = max(self.lost, int(np.maximum(touching.sum(1) - S, 0).max()))
         new_cell = np.take_along_axis(cells, idx[..., None], axis=1)  # (n, S, 2)
 
         # Carry block state with its world cell: each cell is in at most one slot (ownership is

@@ -192,14 +192,27 @@ class Simulator:
         return jnp.maximum(peak, pressing_contacts(d)) if self.certifies else peak
 
     def contact_overflow(self, state: SimState) -> jax.Array:
-        """() bool: the contact cap may have dropped a contact with force in some step so far
-        (as many contacts pressed as the cap keeps: `pressing_contacts`). Never with no cap,
-        with one that every condim group fits under (the hard floor's 30 contacts), or with
-        SimConfig.cap_overflow = "scored" (nothing is counted then). A rollout that overflows is
-        scored like a diverged one (f = inf: `Rollout.finish`)."""
+        """() bool: a contact with force may have been dropped in some step so far, by either of
+        the soft floor's two caps (`cap_overflow`, `slots_overflow`). Nothing is counted under
+        SimConfig.cap_overflow = "scored". A rollout that overflows is scored like a diverged
+        one (f = inf: `Rollout.finish`)."""
+        return self.cap_overflow(state) | self.slots_overflow(state)
+
+    def cap_overflow(self, state: SimState) -> jax.Array:
+        """() bool: MJX's contact cap may have dropped a contact with force (as many pressed at
+        once as it keeps: `pressing_contacts`). Never with no cap, with one that every condim
+        group fits under (the hard floor's 30 contacts), or under cap_overflow = "scored"."""
         if not self.certifies:
             return jnp.zeros((), bool)
         return state.contact_peak >= self.cfg.sim.max_contact_points
+
+    def slots_overflow(self, state: SimState) -> jax.Array:
+        """() bool: a link's block slots dropped a contact with force (more cells touched it at
+        rest than it has slots: `PoolState.lost`). Never on the hard floor or under
+        cap_overflow = "scored"."""
+        if self.pool is None or self.cfg.sim.cap_overflow != "diverged":
+            return jnp.zeros((), bool)
+        return state.pool.lost > 0
 
 
 def without_dense_jacobian(d: mjx.Data) -> mjx.Data:

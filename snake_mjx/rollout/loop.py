@@ -162,7 +162,8 @@ class Rollout:
     def finish(self, mx, carry: Carry) -> Score:
         lay = self.sim.layout
         com_start = links_com(lay, mx, carry.link_com_start)
-        # a run that lost contacts at the cap scores as diverged: its physics is not the floor's
+        # a run that lost contacts at the cap or the block slots scores as diverged: its physics
+        # is not the floor's
         return score(com_start, robot_com(lay, mx, carry.sim.data), carry.work, ~carry.finite, self.objective,
                      self.sim.contact_overflow(carry.sim))
 

@@ -18,11 +18,12 @@ class Score(NamedTuple):
     P: jax.Array  # W, Eq. 6
     f: jax.Array  # Eq. 4 (inf for a diverged simulation)
     # bool: scored as lost (f = inf): non-finite numbers (`nonfinite`), or contacts lost at the
-    # cap (`contact_overflow`) under sim.cap_overflow = "diverged", the default
+    # cap or the block slots (`contact_overflow`) under sim.cap_overflow = "diverged", the default
     diverged: jax.Array
     com_start: jax.Array  # (3,) centre of mass at t = 0 (after settling)
     com_end: jax.Array  # (3,) centre of mass at t = T
-    # bool: the contact cap may have dropped a contact with force (`Simulator.contact_overflow`)
+    # bool: the contact cap or the block slots may have dropped a contact with force
+    # (`Simulator.contact_overflow`)
     contact_overflow: jax.Array
     nonfinite: jax.Array  # bool: the simulation produced non-finite numbers
 
