@@ -62,14 +62,18 @@ def test_a_cap_above_the_pressing_contacts_changes_only_their_order(uncapped):
     assert int(capped.contact_peak) == int(capped_pressing.max())  # the state's peak is the steps' most
     assert abs(int(capped.contact_peak) - peak) <= 1  # a contact at its margin may round either way
     assert not bool(capped_sim.cap_overflow(capped))
-    np.testing.assert_allclose(capped_trace.com, trace.com, atol=1e-5)
+    # The two programs hold the contacts in different orders and counts, so they sum the rows in
+    # different orders. A chain lying on many contacts makes that round-off a visible difference of
+    # the trajectory, as large as the precision's own: this same uncapped run in float32 and in
+    # float64 differs by 2.5e-5 m of the COM and by 1.4% of the peak support in one step. The
+    # tolerances are twice that band. How the support splits among
+    # the links is nearly indeterminate (4 Newton iterations from a reordered sum land elsewhere in
+    # that near-null space, up to 19% of one link's s_i in one step), so each link's signal is
+    # compared over the run.
+    np.testing.assert_allclose(capped_trace.com, trace.com, atol=5e-5)
     np.testing.assert_allclose(capped_trace.joint_pos, trace.joint_pos, atol=1e-4)
-    # the support (the sum over links) to round-off; how it splits among the links is nearly
-    # indeterminate for a chain lying on many contacts, and 4 Newton iterations from a reordered
-    # sum land elsewhere in that near-null space (up to 19% of one link's s_i in one step), so each
-    # link's signal is compared over the run
     weight = float(np.abs(trace.support_force).max())
-    np.testing.assert_allclose(capped_trace.support_force, trace.support_force, atol=1e-3 * weight)
+    np.testing.assert_allclose(capped_trace.support_force, trace.support_force, atol=0.03 * weight)
     mean = np.asarray(trace.tactile).mean(0)
     print("per-link mean s_i, relative change", np.round(np.asarray(capped_trace.tactile).mean(0) / mean - 1, 4))
     np.testing.assert_allclose(np.asarray(capped_trace.tactile).mean(0), mean, rtol=0.02)

@@ -161,7 +161,8 @@ def test_arrow_constraint_rows_equal_mjx(pressed, condim):
         np.testing.assert_allclose(got, want, rtol=1e-4, atol=1e-5 * max(1.0, np.abs(want).max()), err_msg=name)
     split = arrow.split_rows(jac, sim.arrow)
     scale = float(jnp.abs(jac).max())
-    np.testing.assert_allclose(rows.jac_robot, split.jac_robot, atol=1e-5 * scale)
+    assert rows.jac_robot_t.shape == split.jac_robot_t.shape == (sim.arrow.robot_dof.size, jac.shape[0])
+    np.testing.assert_allclose(rows.jac_robot_t, split.jac_robot_t, atol=1e-5 * scale)
     np.testing.assert_allclose(rows.value, split.value, atol=1e-5 * scale)
     touches = np.asarray(split.value) != 0
     np.testing.assert_array_equal(np.asarray(rows.block)[touches], np.asarray(split.block)[touches])

@@ -161,22 +161,35 @@ def solve_mass(m: mjx.Model, d: mjx.Data, arrow: ArrowLayout, x: jax.Array,
 class RowBlocks(NamedTuple):
     """Constraint Jacobian rows in the arrow split: their robot columns, and for each row the one
     block dof it touches and its entry there (block 0 with entry 0 for a row that touches none;
-    `arrow_layout` rules out two)."""
+    `arrow_layout` rules out two).
 
-    jac_robot: jax.Array  # (nefc, nr)
+    The robot columns are held dof-major, (nr, nefc), so that every product the solver forms
+    over the rows (J^T f, J^T D J, the block coupling) sums along the arrays' minor axis. Held
+    row-major, (nefc, nr), XLA on the GPU turns J^T f into a reduction over the major axis with
+    nr = 20 outputs and fuses it with the Newton direction's D J (a sibling reading the same
+    array), one thread per output looping over the rows: at cap 384 three such kernels were 1.0
+    of a batch-256 soft step's 4.1 ms (docs/performance.md, "Where a soft step's time goes")."""
+
+    jac_robot_t: jax.Array  # (nr, nefc): the rows' robot columns, dof-major
     block: jax.Array  # (nefc,) int: index into arrow.block_dof
     value: jax.Array  # (nefc,)
 
     def times(self, v: jax.Array, arrow: ArrowLayout) -> jax.Array:
         """(nefc,) = J v for an (nv,) vector v."""
-        return self.jac_robot @ v[arrow.robot_dof] + self.value * v[arrow.block_dof][self.block]
+        return v[arrow.robot_dof] @ self.jac_robot_t + self.value * v[arrow.block_dof][self.block]
+
+    @staticmethod
+    def concatenate(parts: "list[RowBlocks]") -> "RowBlocks":
+        """The rows of `parts`, in order, as one RowBlocks."""
+        return RowBlocks(jnp.concatenate([p.jac_robot_t for p in parts], axis=1),
+                         jnp.concatenate([p.block for p in parts]), jnp.concatenate([p.value for p in parts]))
 
 
 def split_rows(jac: jax.Array, arrow: ArrowLayout) -> RowBlocks:
     """Dense (n, nv) Jacobian rows in the arrow split."""
     jac_b = jac[:, arrow.block_dof]
     block = jnp.argmax(jac_b != 0, axis=1)
-    return RowBlocks(jac[:, arrow.robot_dof], block, jnp.take_along_axis(jac_b, block[:, None], 1)[:, 0])
+    return RowBlocks(jac[:, arrow.robot_dof].T, block, jnp.take_along_axis(jac_b, block[:, None], 1)[:, 0])
 
 
 class ArrowJacobian(NamedTuple):
@@ -200,7 +213,7 @@ class ArrowJacobian(NamedTuple):
         rows = self.rows
         if self.transposed:  # (nv,) = J^T f
             on_block = jax.ops.segment_sum(rows.value * x, rows.block, self.arrow.block_dof.size)
-            return self.arrow.assemble(rows.jac_robot.T @ x, on_block)
+            return self.arrow.assemble(rows.jac_robot_t @ x, on_block)
         return rows.times(x, self.arrow)  # (nefc,) = J v
 
 
@@ -247,12 +260,16 @@ def _contact_pyramidal(m: mjx.Model, d: mjx.Data, arrow: ArrowLayout,
         invweight = m.body_invweight0[body1, 0] + m.body_invweight0[body2, 0]
         invweight = invweight + fri[0] * fri[0] * invweight
         invweight = invweight * 2 * fri[0] * fri[0] / m.opt.impratio
-        jac = RowBlocks(j[:, :-1], jnp.full(n_rows, block), j[:, -1])
+        jac = RowBlocks(j[:, :-1].T, jnp.full(n_rows, block), j[:, -1])
         return mjx_constraint._Efc(jac, *_tiled(n_rows, pos * active, pos, invweight, c.solref,
                                                  c.solimp, c.includemargin, jnp.zeros_like(pos)))
 
     contact = jax.tree_util.tree_map(lambda x: x[con_id], d._impl.contact)
-    return jax.tree_util.tree_map(jnp.concatenate, rows(contact))
+    efc = rows(contact)  # every field (ncon, ...): the contacts' rows, one contact after another
+    jac = efc.J
+    jac = RowBlocks(jnp.swapaxes(jac.jac_robot_t, 0, 1).reshape(jac.jac_robot_t.shape[1], -1),
+                    jac.block.reshape(-1), jac.value.reshape(-1))
+    return jax.tree_util.tree_map(jnp.concatenate, efc.replace(J=None)).replace(J=jac)
 
 
 def constraint_rows(m: mjx.Model, d: mjx.Data, arrow: ArrowLayout) -> tuple[mjx.Data, RowBlocks]:
@@ -276,8 +293,9 @@ def constraint_rows(m: mjx.Model, d: mjx.Data, arrow: ArrowLayout) -> tuple[mjx.
     efcs = tuple(efc for efc in efcs if efc is not None)
     if not efcs:
         raise ValueError("the model has no constraint rows (use mjx.step)")
-    efc = jax.tree_util.tree_map(lambda *x: jnp.concatenate(x), *efcs)
-    jv = efc.J.times(d.qvel, arrow)
+    jac = RowBlocks.concatenate([efc.J for efc in efcs])
+    efc = jax.tree_util.tree_map(lambda *x: jnp.concatenate(x), *(efc.replace(J=None) for efc in efcs))
+    jv = jac.times(d.qvel, arrow)
 
     @jax.vmap
     def fn(efc, jv):
@@ -289,4 +307,4 @@ def constraint_rows(m: mjx.Model, d: mjx.Data, arrow: ArrowLayout) -> tuple[mjx.
     aref, r, pos, margin, frictionloss = fn(efc, jv)
     d = d.tree_replace({"_impl.efc_D": 1 / r, "_impl.efc_aref": aref, "_impl.efc_pos": pos,
                         "_impl.efc_margin": margin, "_impl.efc_frictionloss": frictionloss})
-    return d, efc.J
+    return d, jac

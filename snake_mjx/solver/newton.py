@@ -59,11 +59,15 @@ def arrow_hessian_solve(m: mjx.Model, d: mjx.Data, active: jax.Array, grad: jax.
     fused kernel."""
     r, b = arrow.robot_dof, arrow.block_dof
     weight = d._impl.efc_D * active
-    weighted_r = weight[:, None] * rows.jac_robot
+    weighted_t = rows.jac_robot_t * weight  # (nr, nefc): D J's robot columns, dof-major
     m_rr, m_bb = mass_parts(m, d, arrow)
-    a = m_rr + rows.jac_robot.T @ weighted_r  # (nr, nr)
-    coupling = jax.ops.segment_sum(weighted_r * rows.value[:, None], rows.block, b.size).T  # (nr, nb): B
-    c = m_bb + jax.ops.segment_sum(weight * rows.value**2, rows.block, b.size)  # (nb,) the block diagonal
+    a = m_rr + weighted_t @ rows.jac_robot_t.T  # (nr, nr)
+
+    def block_sum(x):  # (nefc,) -> (nb,): each row's term added into its block
+        return jax.ops.segment_sum(x, rows.block, b.size)
+
+    coupling = jax.vmap(block_sum)(weighted_t * rows.value)  # (nr, nb): B
+    c = m_bb + block_sum(weight * rows.value**2)  # (nb,) the block diagonal
     coupling_over_c = coupling / c
     schur = a - coupling_over_c @ coupling.T
     schur = 0.5 * (schur + schur.T)  # as MJX: symmetrise before Cholesky
