@@ -62,14 +62,17 @@ PACKAGE_XLA_FLAG = "--xla_cpu_use_fusion_emitters=false"
 class Run:
     """One measured row of a bench JSON, with what the JSON cannot say given explicitly.
 
-    `engine` picks the row (the first of that engine and floor); `xla_flags` is required where
+    `engine` picks the row (the first of that engine and floor, and of `batch` and `solver` where
+    given); `xla_flags` is required where
     the JSON's info has no XLA_FLAGS (the value is the row's definition in the call that ran
     it); `ran` overrides recorded levers that the program of that date ignored."""
 
-    def __init__(self, file: str, engine: str, floor: str, xla_flags: str | None = None, ran: dict | None = None):
+    def __init__(self, file: str, engine: str, floor: str, xla_flags: str | None = None, ran: dict | None = None,
+                 batch: int | None = None, solver: str | None = None):
         self.file, data = file, load(file)
         self.info = data["info"]
-        self.row = next(r for r in data["results"] if r["engine"] == engine and r["floor"] == floor)
+        self.row = next(r for r in data["results"] if r["engine"] == engine and r["floor"] == floor
+                        and batch in (None, r.get("batch")) and solver in (None, r.get("solver")))
         self.row = {**self.row, **(ran or {})}
         if "xla_flags" in self.info:
             if xla_flags is not None and xla_flags != self.info["xla_flags"]:
@@ -80,10 +83,14 @@ class Run:
         else:
             self.xla_flags = xla_flags
 
+    @staticmethod
+    def card(info: dict) -> str:
+        """The GPU of a JSON's `info` by its short name ("H100"), or the device as recorded."""
+        return next((n for n in ("H100", "H200") if n in info["device"]), info["device"])
+
     @property
     def device(self) -> str:
-        dev = self.info["device"]
-        name = next((n for n in ("H100", "H200") if n in dev), dev)
+        name = self.card(self.info)
         if self.row["engine"].startswith("mujoco-c"):
             return f"CPU, {self.row['processes']} processes ({name} host)"
         if self.info["platform"] == "cpu":
@@ -169,27 +176,28 @@ DT8_CMDBUF = [Run("h100_2026-12-21_soft_rollouts256_T30_dt8ms_cap256_cmdbuf_1.js
               Run("h100_2026-12-21_soft_rollouts256_T30_dt8ms_cap256_cmdbuf_2.json", "mjx-rollout", "soft")]
 
 # The GPU table: what the package does today on each workload measured (files of docs/bench/).
-# Runs of one command in one row; every row's settings are in its command.
+# Runs of one command in one row; every row's settings are in its command. All of one call
+# (experiments/device/run.sh under --gate), beside the fair pools of SAME_CALL_POOLS.
+STEPS = "h100_2026-12-22_soft_step_b256_1024_4096_dofmajor.json"
+SOFT_ROLLOUTS = Run("h100_2026-12-22_soft_rollouts256_T30_dofmajor.json", "mjx-rollout", "soft")
+HARD = "h100_2026-12-22_hard_rollouts256_T30_steps_dofmajor.json"
+HARD_ROLLOUTS = Run(HARD, "mjx-rollout", "hard")
 GPU_ROWS = (
-    ("soft floor, one batched step, batch 256, contact cap 256",
-     [Run("h100_2026-12-21_soft_step_b256_cap256_1.json", "mjx", "soft", xla_flags=""),
-      Run("h100_2026-12-21_soft_step_b256_cap256_2.json", "mjx", "soft", xla_flags="")]),
-    ("soft floor, one batched step, batch 1024, contact cap 256, library Cholesky",
-     [Run("h100_2026-12-21_soft_step_b1024_cap256_cholesky.json", "mjx", "soft", xla_flags="")]),
-    ("soft floor, 256 rollouts of T = 30 s, dt 2 ms, contact cap 256, while-loop command buffers",
-     [Run("h100_2026-12-21_soft_rollouts256_T30_cap256_cmdbuf.json", "mjx-rollout", "soft")]),
-    ("soft floor, 256 rollouts of T = 30 s, dt 8 ms, contact cap 256",
-     DT8),
-    ("soft floor, 256 rollouts of T = 30 s, dt 8 ms, contact cap 256, while-loop command buffers",
-     DT8_CMDBUF),
-    ("hard floor, 1024 rollouts of T = 5 s",
-     [Run("h100_2026-12-21_hard_rollouts1024_T5.json", "mjx-rollout", "hard")]),
+    ("soft floor, one batched step, batch 256", [Run(STEPS, "mjx", "soft", batch=256)]),
+    ("soft floor, one batched step, batch 1024", [Run(STEPS, "mjx", "soft", batch=1024)]),
+    ("soft floor, one batched step, batch 4096", [Run(STEPS, "mjx", "soft", batch=4096)]),
+    ("soft floor, 256 rollouts of T = 30 s", [SOFT_ROLLOUTS]),
+    ("soft floor, 256 rollouts of T = 30 s, 48 block slots a link",
+     [Run("h100_2026-12-22_soft_rollouts256_T30_dofmajor_slots48.json", "mjx-rollout", "soft")]),
+    ("hard floor, one batched step, batch 256", [Run(HARD, "mjx", "hard", batch=256, solver="Newton")]),
+    ("hard floor, one batched step, batch 1024", [Run(HARD, "mjx", "hard", batch=1024, solver="Newton")]),
+    ("hard floor, 256 rollouts of T = 30 s", [HARD_ROLLOUTS]),
 )
 
 # The plain-MuJoCo pool (bench's C rows): one process per core of the GPU machine's host.
 CPU_ROWS = (
-    ("soft floor as a full static field of blocks", "h100_2026-12-21_soft_cpu_pool_full_field.json", "soft"),
-    ("hard floor, the same MJCF", "h100_2026-12-14_hard_cpu_pool_rollouts.json", "hard"),
+    ("soft floor as a full static field of blocks", "h100_2026-12-22_soft_cpu_pool_near_robot_samecall.json", "soft"),
+    ("hard floor, the same MJCF", "h100_2026-12-22_hard_cpu_pool_same_mjcf_samecall.json", "hard"),
 )
 
 # What one lever buys, each side measured in one call on one card: (lever, without, with).
@@ -236,12 +244,15 @@ LEVER_ROWS = (
     ("contact cap 384 (`max_contact_points`, the default) instead of every contact on the CPU; soft step, batch 4",
      [Run(f"cpu_2026-12-22_soft_step_b4_uncapped_{i}.json", "mjx", "soft") for i in (1, 2)],
      [Run(f"cpu_2026-12-22_soft_step_b4_cap384_{i}.json", "mjx", "soft") for i in (1, 2)]),
+    ("48 block slots a link (`slots_per_link`) instead of 36; 256 soft rollouts of T = 30 s",
+     [SOFT_ROLLOUTS],
+     [Run("h100_2026-12-22_soft_rollouts256_T30_dofmajor_slots48.json", "mjx-rollout", "soft")]),
     ("Newton 2 iterations / line search 3 instead of 4 / 6; soft step, batch 256",
      [Run("h200_2026-12-16_soft_step_b256_cap256.json", "mjx", "soft", xla_flags="")],
      [Run("h200_2026-12-16_soft_step_b256_cap256_newton2_ls3.json", "mjx", "soft", xla_flags="")]),
 )
 
-TRACE = Run("h100_2026-12-21_soft_trace_b256_cap256_cmdbuf.json", "mjx-trace", "soft")
+TRACE = Run("h100_2026-12-22_soft_trace_b256_dofmajor.json", "mjx-trace", "soft")
 
 
 def measure(run: Run) -> tuple[float, str]:
@@ -251,8 +262,8 @@ def measure(run: Run) -> tuple[float, str]:
 
 
 def gpu_md() -> str:
-    lines = ["| workload | device | date | time | rate | peak GB | diverged | command |",
-             "| --- | --- | --- | ---: | ---: | ---: | ---: | --- |"]
+    lines = ["| workload | device | date | time | rate | peak GB | non-finite | lost a contact | command |",
+             "| --- | --- | --- | ---: | ---: | ---: | ---: | ---: | --- |"]
     for what, runs in GPU_ROWS:
         cmd = check_one_command(runs)
         rows = [r.row for r in runs]
@@ -260,15 +271,17 @@ def gpu_md() -> str:
             time = one([r["step_latency_ms"] for r in rows], "{:.2f}") + " ms a step"
             rate = one([r["env_steps_per_s"] / 1e3 for r in rows], "{:.1f}k") + " env-steps/s"
             diverged = "-"
+            lost = one([r["contact_overflow"] for r in rows], "{}") + f" of {rows[0]['batch']}"
         else:
             n = round(rows[0]["generation_s"] / rows[0]["step_latency_ms"] * 1e3)
             time = (one([r["generation_s"] for r in rows], "{:.2f}") + f" s ({n:,} steps of "
                     + one([r["step_latency_ms"] for r in rows], "{:.2f}") + " ms)")
-            rate = one([r["rollouts_per_s"] for r in rows], "{:.1f}") + " rollouts/s"
+            rate = one([r["rollouts_per_s"] for r in rows], "{:.2f}") + " rollouts/s"
             diverged = one([r["diverged"] for r in rows], "{}") + f" of {rows[0]['population']}"
+            lost = one([r.get("contact_overflow", 0) for r in rows], "{}") + f" of {rows[0]['population']}"
         peak = ", ".join(gb(r["peak_bytes"]) for r in rows)
         lines.append(f"| {what} | {same(runs, lambda r: r.device)} | {same(runs, lambda r: r.info['date'])} | "
-                     f"{time} | {rate} | {peak} | {diverged} | `{cmd}` |")
+                     f"{time} | {rate} | {peak} | {diverged} | {lost} | `{cmd}` |")
     files = sorted({r.file for _, runs in GPU_ROWS for r in runs})
     return "\n".join(lines) + "\n\nFiles (docs/bench/): " + ", ".join(f"`{f}`" for f in files) + ".\n"
 
@@ -294,14 +307,19 @@ def cpu_md() -> str:
 # The fair pool: the MJX model's own MJCF in plain MuJoCo (bench --c-pool; on the soft floor the
 # near-robot floor), per solver setting: its 2 s check (soft: against the full field; hard:
 # against the package's Newton 4) and its whole T = 30 s rollouts.
-FAIR_POOL_FILES = ("cpu_2026-12-22_soft_cpu_pool_near_robot.json", "cpu_2026-12-22_hard_cpu_pool_same_mjcf.json")
+# (file, which call): the pools of the GPU rows' call first, then a pool of every setting that
+# ran in another call on another machine of the same kind.
+FAIR_POOL_FILES = (("h100_2026-12-22_soft_cpu_pool_near_robot_samecall.json", "the GPU rows' call"),
+                   ("h100_2026-12-22_hard_cpu_pool_same_mjcf_samecall.json", "the GPU rows' call"),
+                   ("h100_2026-12-22_soft_cpu_pool_near_robot.json", "another call"),
+                   ("h100_2026-12-22_hard_cpu_pool_same_mjcf.json", "another call"))
 
 
 def fair_pool_md() -> str:
-    lines = ["| floor | solver | device | date | 2 s check: COM / path, tactile corr | T = 30 s rollouts/s | "
+    lines = ["| floor | solver | device | date | call | 2 s check: COM / path, tactile corr | T = 30 s rollouts/s | "
              "s per rollout a process | env-steps/s | MuJoCo's share | command |",
-             "| --- | --- | --- | --- | --- | ---: | ---: | ---: | ---: | --- |"]
-    for file in FAIR_POOL_FILES:
+             "| --- | --- | --- | --- | --- | --- | ---: | ---: | ---: | ---: | --- |"]
+    for file, call in FAIR_POOL_FILES:
         data = load(file)
         info, rows = data["info"], data["results"]
         checks = {(r["solver"], r["iterations"]): r for r in rows if r["engine"] == "mujoco-c-pool-fidelity"}
@@ -310,14 +328,33 @@ def fair_pool_md() -> str:
             c = checks[(r["solver"], r["iterations"])]
             verdict = "passes" if c["passes"] else "**fails**"
             fair = " (the fair baseline)" if r.get("fair_baseline") else ""
-            host = f"CPU, {r['processes']} processes ({info['cpus']}-core {info.get('device', 'cpu')} host)"
-            lines.append(f"| {r['floor']} | {r['solver']} {r['iterations']}{fair} | {host} | {info['date']} | "
+            host = f"CPU, {r['processes']} processes ({info['cpus']}-core {Run.card(info)} host)"
+            lines.append(f"| {r['floor']} | {r['solver']} {r['iterations']}{fair} | {host} | {info['date']} | {call} | "
                          f"{c['com_deviation_over_path']:.3f}, {c['min_tactile_corr']:.3f}: {verdict} | "
                          f"{r['rollouts_per_s']:.3f} | {r['s_per_rollout']:.1f} | {r['env_steps_per_s']:,.0f} | "
                          f"{100 * r['mujoco_share']:.0f}% | `python -m snake_mjx.bench --floors {r['floor']} --no-mjx "
                          f"--processes {r['processes']} --rollouts 1 --duration {r['duration']:g} --batches '' "
                          f"--c-pool {settings}` |")
-    return "\n".join(lines) + "\n\nFiles (docs/bench/): " + ", ".join(f"`{f}`" for f in FAIR_POOL_FILES) + ".\n"
+    return "\n".join(lines) + "\n\nFiles (docs/bench/): " + ", ".join(f"`{f}`" for f, _ in FAIR_POOL_FILES) + ".\n"
+
+
+# The GPU against the fair pool of its own call, on one host: (floor, the GPU's rollouts, the pool).
+SAME_CALL = (("soft", SOFT_ROLLOUTS, FAIR_POOL_FILES[0][0]), ("hard", HARD_ROLLOUTS, FAIR_POOL_FILES[1][0]))
+TARGET_RATIO = 15  # issue 50: the GPU's T = 30 s rollouts/s at least 15x the fair pool's
+
+
+def versus_md() -> str:
+    lines = ["| floor | device | date | GPU: T = 30 s rollouts/s (population) | fair pool: T = 30 s rollouts/s "
+             "(setting, processes) | GPU / pool |", "| --- | --- | --- | ---: | ---: | ---: |"]
+    for floor, gpu, file in SAME_CALL:
+        pool = next(r for r in load(file)["results"] if r.get("fair_baseline"))
+        if load(file)["info"]["date"] != gpu.info["date"] or gpu.row["duration"] != pool["duration"]:
+            raise SystemExit(f"error: {file} and {gpu.file} are not one call's rows")
+        lines.append(f"| {floor} | {gpu.device} and its host | {gpu.info['date']} | "
+                     f"{gpu.row['rollouts_per_s']:.2f} ({gpu.row['population']}) | "
+                     f"{pool['rollouts_per_s']:.3f} ({pool['solver']} {pool['iterations']}, {pool['processes']}) | "
+                     f"{gpu.row['rollouts_per_s'] / pool['rollouts_per_s']:.1f}x |")
+    return "\n".join(lines) + "\n"
 
 
 def levers_md() -> str:
@@ -443,7 +480,7 @@ def cap_md() -> str:
 
 
 def blocks() -> dict[str, str]:
-    return {"gpu": gpu_md(), "cpu": cpu_md(), "cpu_fair": fair_pool_md(), "trace": trace_md(), "levers": levers_md(),
+    return {"gpu": gpu_md(), "cpu": cpu_md(), "cpu_fair": fair_pool_md(), "versus": versus_md(), "trace": trace_md(), "levers": levers_md(),
             "fidelity": fidelity_md(), "gait": gait_md(), "cap": cap_md()}
 
 
