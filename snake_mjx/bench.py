@@ -5,8 +5,9 @@ Prints a table and writes JSON. MJX: env-steps/s of `vmap(Simulator.step)` insid
 contacts change as in a real gait; peak device memory where the backend reports it. C: the same
 robot and servo in plain MuJoCo, one process per CPU core: the fair pool (`--c-pool`, with
 `--rollouts`), the MJX model's own MJCF with its block pool and sensors as vectorised host code,
-each solver setting checked over 2 s and timed over whole rollouts; and beside it the steps of the
-hard floor's MJCF and of the soft floor as a full static field of blocks (`physics.reference`).
+each solver setting checked over 2 s and timed over whole rollouts (`--slots-per-link` sets its
+slots as it does the MJX rows'); and beside it the steps of the hard floor's MJCF and of the soft
+floor as a full static field of blocks (`physics.reference`).
 """
 
 from __future__ import annotations
@@ -105,21 +106,23 @@ def main(argv=None) -> None:
             timed = []
             for setting in a.c_pool.split(","):
                 solver, iterations = setting.split(":")
-                r = c_pool_fidelity(solver, int(iterations), floor)
+                r = c_pool_fidelity(solver, int(iterations), floor, levers["slots_per_link"])
                 results.append(r)
                 keep()
                 print(f"c-pool    {floor:5} {solver} {iterations}: 2 s check COM {r['com_deviation_over_path']:.3f} "
                       f"of the path, tactile corr {r['min_tactile_corr']:.3f}: "
                       f"{'passes' if r['passes'] else 'FAILS'}", flush=True)
                 passes = r["passes"]
-                r = bench_c_pool_rollout(a.duration, a.processes, solver, int(iterations), floor)
+                r = bench_c_pool_rollout(a.duration, a.processes, solver, int(iterations), floor,
+                                         levers["slots_per_link"])
                 r["passes_2s_check"] = passes
                 results.append(r)
                 timed.append(r)
                 keep()
                 print(f"c-pool    {floor:5} {solver} {iterations}: {a.processes}p {r['rollouts_per_s']:9.3f} rollouts/s "
                       f"({r['s_per_rollout']:.1f} s per {a.duration:g} s rollout per process, "
-                      f"{r['env_steps_per_s']:.0f} env-steps/s, MuJoCo {100 * r['mujoco_share']:.0f}% of it)",
+                      f"{r['env_steps_per_s']:.0f} env-steps/s, MuJoCo {100 * r['mujoco_share']:.0f}% of it"
+                      + (f", {r['slots_per_link']} block slots a link)" if floor == "soft" else ")"),
                       flush=True)
             fair = [r for r in timed if r["passes_2s_check"]]
             if fair:  # the baseline: the fastest setting that passes the check

@@ -79,3 +79,23 @@ def test_the_fair_hard_pool_checks_each_setting_against_the_package_solver_and_t
     r = bench_c_pool_rollout(0.02, 1, "CG", 5, floor="hard")
     assert r["engine"] == "mujoco-c-pool-rollout" and r["floor"] == "hard" and r["model"] == "same MJCF"
     assert r["steps"] == 10 + 125 and 0.0 < r["mujoco_share"] < 1.0
+
+
+def test_the_soft_pool_steps_the_slots_of_the_mjx_rows():
+    """--slots-per-link reaches the fair pool too: its model has that many block slots a link
+    (a pool of other slots would be another model than the MJX rows beside it), and the JSON
+    says so; the hard floor has no slots and records 0."""
+    from snake_mjx.perf.cpu_pool import bench_c_pool_rollout, c_pool_config
+    from snake_mjx.physics.model import build_model
+
+    default = c_pool_config("CG", 5)
+    wider = c_pool_config("CG", 5, slots_per_link=default.floor.slots_per_link + 12)
+    assert wider.floor.slots_per_link == default.floor.slots_per_link + 12
+    n_links = default.robot.n_links
+    blocks = lambda cfg: build_model(cfg)[0].nv  # noqa: E731  (one slide dof per block slot)
+    assert blocks(wider) - blocks(default) == 12 * n_links
+    assert c_pool_config("CG", 10, "hard", slots_per_link=48).floor.kind == "hard"
+    r = bench_c_pool_rollout(0.02, 1, "CG", 5, slots_per_link=wider.floor.slots_per_link)
+    assert r["slots_per_link"] == wider.floor.slots_per_link and r["steps"] == 10 + 125
+    assert r["nv"] == blocks(wider)  # the model the worker process stepped
+    assert bench_c_pool_rollout(0.02, 1, "CG", 10, floor="hard", slots_per_link=48)["slots_per_link"] == 0

@@ -93,18 +93,21 @@ def bench_c(floor: str, steps: int, processes: int) -> dict:
 
 
 # ---- the fair pool: the MJX model's own MJCF in plain MuJoCo (soft: the near-robot floor) ------
-def c_pool_config(solver: str, iterations: int, floor: str = "soft"):
-    """The floor's ModelConfig under a plain-MuJoCo solver setting (MuJoCo runs float64)."""
+def c_pool_config(solver: str, iterations: int, floor: str = "soft", slots_per_link: int | None = None):
+    """The floor's ModelConfig under a plain-MuJoCo solver setting (MuJoCo runs float64), with
+    `slots_per_link` block slots a link on the soft floor (None: the default), so that the pool
+    steps the same model as an MJX row run with that lever."""
     import dataclasses
 
     from snake_mjx.config import FloorConfig, ModelConfig
 
-    cfg = ModelConfig(floor=FloorConfig(kind=floor))
+    slots = {"slots_per_link": slots_per_link} if slots_per_link is not None and floor == "soft" else {}
+    cfg = ModelConfig(floor=FloorConfig(kind=floor, **slots))
     return dataclasses.replace(cfg, sim=dataclasses.replace(cfg.sim, solver=solver, iterations=iterations))
 
 
-def _c_pool_rollout_worker(args) -> tuple[float, float, int]:
-    duration, solver, iterations, floor = args
+def _c_pool_rollout_worker(args) -> tuple[float, float, int, int]:
+    duration, solver, iterations, floor, slots_per_link = args
     import jax
 
     from snake_mjx.config import CPGConfig, ObjectiveConfig
@@ -114,7 +117,7 @@ def _c_pool_rollout_worker(args) -> tuple[float, float, int]:
     from snake_mjx.rollout.reference import cpg_rollout_c
 
     jax.config.update("jax_platforms", "cpu")
-    cfg = c_pool_config(solver, iterations, floor)
+    cfg = c_pool_config(solver, iterations, floor, slots_per_link)
     m, lay = build_model(cfg)
     dt = cfg.sim.timestep
     n_settle = int(round(ObjectiveConfig().settle_time / dt))
@@ -125,21 +128,23 @@ def _c_pool_rollout_worker(args) -> tuple[float, float, int]:
     params = load_params(TABLE1_SOFT if floor == "soft" else TABLE1_HARD)
     cpg_rollout_c(cfg, m, lay, params, jax.random.PRNGKey(0), CPGConfig(), n_settle, n,
                   pool=pool, sensor=tactile_host, timing=timing)
-    return time.perf_counter() - t0, timing["mujoco_s"], n_settle + n
+    return time.perf_counter() - t0, timing["mujoco_s"], n_settle + n, m.nv
 
 
 def bench_c_pool_rollout(duration: float, processes: int, solver: str = "Newton", iterations: int = 4,
-                         floor: str = "soft") -> dict:
+                         floor: str = "soft", slots_per_link: int | None = None) -> dict:
     """Rollouts of T = `duration` (settling included, timed whole, not scaled) of the MJX model's
-    own MJCF in plain MuJoCo (on the soft floor the near-robot floor), one process per core;
-    with the share of the time MuJoCo's own calls took (the rest: the host pool, the CPG, the
-    sensors' numpy and Python)."""
+    own MJCF in plain MuJoCo (on the soft floor the near-robot floor, `slots_per_link` slots a
+    link: `c_pool_config`), one process per core; with the share of the time MuJoCo's own calls
+    took (the rest: the host pool, the CPG, the sensors' numpy and Python)."""
+    cfg = c_pool_config(solver, iterations, floor, slots_per_link)
     ctx = mp.get_context("spawn")
     with ctx.Pool(processes) as pool:
-        res = pool.map(_c_pool_rollout_worker, [(duration, solver, iterations, floor)] * processes)
+        res = pool.map(_c_pool_rollout_worker, [(duration, solver, iterations, floor, slots_per_link)] * processes)
     secs = np.array([r[0] for r in res])
     return {"engine": "mujoco-c-pool-rollout", "floor": floor,
             "model": "near-robot block pool" if floor == "soft" else "same MJCF",
+            "slots_per_link": cfg.floor.slots_per_link if floor == "soft" else 0, "nv": res[0][3],
             "solver": solver, "iterations": iterations, "processes": processes,
             "duration": duration, "steps": res[0][2], "s_per_rollout": float(secs.mean()),
             "rollouts_per_s": float(processes / secs.mean()),
@@ -166,7 +171,7 @@ def motion_reference(floor: str = "soft") -> tuple[np.ndarray, np.ndarray]:
     return run_targets_pool_c(ModelConfig(floor=FloorConfig(kind=floor)), targets)[:2]
 
 
-def c_pool_fidelity(solver: str, iterations: int, floor: str = "soft") -> dict:
+def c_pool_fidelity(solver: str, iterations: int, floor: str = "soft", slots_per_link: int | None = None) -> dict:
     """The 2 s check of the floor's MJCF in plain MuJoCo under this solver setting against
     `motion_reference(floor)`: `physics.reference.motion_fidelity` of the scripted sidewinding
     pattern; `passes` when the COM stays within 10% of its path, the smoothed tactile signals
@@ -178,11 +183,12 @@ def c_pool_fidelity(solver: str, iterations: int, floor: str = "soft") -> dict:
 
     targets = sidewinding_targets(MOTION_STEPS, ModelConfig().sim.timestep)
     pools = []
-    com, tac, *_ = run_targets_pool_c(c_pool_config(solver, iterations, floor), targets, pools)
+    cfg = c_pool_config(solver, iterations, floor, slots_per_link)
+    com, tac, *_ = run_targets_pool_c(cfg, targets, pools)
     fid = motion_fidelity(com, tac, *motion_reference(floor))
     overflow = pools[0].overflow if pools else 0
     entered = pools[0].entered_in_contact if pools else 0
     return {"engine": "mujoco-c-pool-fidelity", "floor": floor, "solver": solver, "iterations": iterations,
-            **fid, "pool_overflow": overflow, "entered_in_contact": entered,
+            "slots_per_link": cfg.floor.slots_per_link if floor == "soft" else 0, **fid, "pool_overflow": overflow, "entered_in_contact": entered,
             "passes": (fid["com_deviation_over_path"] < 0.10 and fid["min_tactile_corr"] >= 0.9
                        and fid["max_mean_tactile_error"] < 0.10 and overflow == 0 and entered == 0)}
