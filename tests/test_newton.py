@@ -166,6 +166,22 @@ def test_arrow_constraint_rows_equal_mjx(pressed, condim):
     np.testing.assert_allclose(rows.value, split.value, atol=1e-5 * scale)
     touches = np.asarray(split.value) != 0
     np.testing.assert_array_equal(np.asarray(rows.block)[touches], np.asarray(split.block)[touches])
+    # the direction sums a contact's rows before it scatters them into the blocks
+    # (arrow.row_groups): each group's rows touch its first row's block, and nothing else does
+    groups = arrow.row_groups(ours, jac.shape[0])
+    assert groups.spans and groups.n_single > 0  # contacts, and servo and limit rows before them
+    block, touched = np.asarray(split.block), touches
+    start = groups.n_single
+    for count, each in groups.spans:
+        span = slice(start, start + count * each)
+        contact_block = np.where(touched[span], block[span], -1).reshape(count, each)
+        assert np.all((contact_block == contact_block.max(1, keepdims=True)) | (contact_block == -1))
+        start += count * each
+    assert start == jac.shape[0]
+    x = jax.random.normal(jax.random.PRNGKey(4), (jac.shape[0],))
+    summed = jax.ops.segment_sum(groups.sum(x * split.value), groups.first(split.block), sim.arrow.block_dof.size)
+    np.testing.assert_allclose(summed, jax.ops.segment_sum(x * split.value, split.block, sim.arrow.block_dof.size),
+                               atol=1e-5 * float(jnp.abs(split.value).max()))
     op = arrow.ArrowJacobian(rows, sim.arrow)
     v, f = (jax.random.normal(key, (n,)) for key, n in zip(jax.random.split(jax.random.PRNGKey(2)), jac.shape[::-1]))
     for got, want in ((op @ v, jac @ v), (op.T @ f, jac.T @ f)):

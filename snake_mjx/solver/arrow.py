@@ -185,6 +185,45 @@ class RowBlocks(NamedTuple):
                          jnp.concatenate([p.block for p in parts]), jnp.concatenate([p.value for p in parts]))
 
 
+class RowGroups(NamedTuple):
+    """Static runs of constraint rows that touch one block dof together, in `constraint_rows`'
+    (MJX's `make_constraint`'s) row order: the rows other than pyramidal contacts first, a group
+    each, then the pyramidal contacts of each condim (3, 4, 6), `rows_each` rows a contact one
+    after another; a contact's rows all touch its pair's block (or none)."""
+
+    n_single: int  # rows before the pyramidal contacts, each its own group
+    spans: tuple  # ((contacts, rows_each), ...) per condim with contacts
+
+    def sum(self, x: jax.Array) -> jax.Array:
+        """(..., nefc) -> (..., ngroups): each group's rows summed (a contact's rows added first,
+        so that a scatter into the blocks adds one term a contact, not one a row)."""
+        parts, start = [x[..., : self.n_single]], self.n_single
+        for count, each in self.spans:
+            parts.append(x[..., start: start + count * each].reshape(x.shape[:-1] + (count, each)).sum(-1))
+            start += count * each
+        return jnp.concatenate(parts, axis=-1)
+
+    def first(self, x: jax.Array) -> jax.Array:
+        """(nefc,) -> (ngroups,): each group's first row (its block, the same for all its rows)."""
+        parts, start = [x[: self.n_single]], self.n_single
+        for count, each in self.spans:
+            parts.append(x[start: start + count * each: each])
+            start += count * each
+        return jnp.concatenate(parts)
+
+
+def row_groups(d: mjx.Data, nefc: int) -> RowGroups:
+    """The `RowGroups` of `constraint_rows`' nefc rows for the contacts in `d` (their condims are
+    static: MJX sizes the contact arrays when it builds Data)."""
+    dims = np.asarray(d._impl.contact.dim)
+    spans = tuple((int(np.sum(dims == condim)), 2 * (condim - 1)) for condim in (3, 4, 6)
+                  if np.any(dims == condim))
+    n_single = nefc - sum(count * each for count, each in spans)
+    if n_single < 0:
+        raise ValueError(f"{nefc} rows cannot hold the pyramidal rows of {dims.size} contacts")
+    return RowGroups(n_single, spans)
+
+
 def split_rows(jac: jax.Array, arrow: ArrowLayout) -> RowBlocks:
     """Dense (n, nv) Jacobian rows in the arrow split."""
     jac_b = jac[:, arrow.block_dof]

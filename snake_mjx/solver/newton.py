@@ -42,7 +42,7 @@ from mujoco.mjx._src import forward as mjx_forward
 from mujoco.mjx._src import solver as mjx_solver
 from mujoco.mjx._src.types import DisableBit
 
-from snake_mjx.solver.arrow import ArrowJacobian, ArrowLayout, RowBlocks, mass_parts, solve_mass
+from snake_mjx.solver.arrow import ArrowJacobian, ArrowLayout, RowBlocks, mass_parts, row_groups, solve_mass
 from snake_mjx.solver.cholesky_kernel import spd_solve
 from snake_mjx.config import LINE_SEARCHES, SCHUR_SOLVES, SOLVER_LOOPS
 from snake_mjx.solver.linesearch import exact_linesearch
@@ -54,17 +54,21 @@ def arrow_hessian_solve(m: mjx.Model, d: mjx.Data, active: jax.Array, grad: jax.
     """H^-1 grad for H = M + J^T diag(D * active) J, through the Schur complement (module doc).
     The block columns of J enter as one entry per row (`RowBlocks`): B and diag(c) are segment
     sums over the rows, O(nefc * nr), not the (nr x nefc) @ (nefc x nb) product of the dense
-    block columns (nr * nefc * nb multiply-adds a call). `schur_solve` (SimConfig.schur_solve):
-    the Schur system by `cho_factor` / `cho_solve`, or by `cholesky_kernel.spd_solve`'s one
-    fused kernel."""
+    block columns (nr * nefc * nb multiply-adds a call). A pyramidal contact's rows share one
+    block, so they are summed first (`arrow.row_groups`: `rows` in `constraint_rows`' order) and
+    the scatter into the blocks adds one term a contact instead of one a row (a quarter of the
+    atomic adds at condim 3). `schur_solve` (SimConfig.schur_solve): the Schur system by
+    `cho_factor` / `cho_solve`, or by `cholesky_kernel.spd_solve`'s one fused kernel."""
     r, b = arrow.robot_dof, arrow.block_dof
     weight = d._impl.efc_D * active
     weighted_t = rows.jac_robot_t * weight  # (nr, nefc): D J's robot columns, dof-major
     m_rr, m_bb = mass_parts(m, d, arrow)
     a = m_rr + weighted_t @ rows.jac_robot_t.T  # (nr, nr)
+    groups = row_groups(d, rows.value.shape[0])
+    group_block = groups.first(rows.block)
 
-    def block_sum(x):  # (nefc,) -> (nb,): each row's term added into its block
-        return jax.ops.segment_sum(x, rows.block, b.size)
+    def block_sum(x):  # (nefc,) -> (nb,): each row's term added into its block, a group at once
+        return jax.ops.segment_sum(groups.sum(x), group_block, b.size)
 
     coupling = jax.vmap(block_sum)(weighted_t * rows.value)  # (nr, nb): B
     c = m_bb + block_sum(weight * rows.value**2)  # (nb,) the block diagonal
