@@ -36,10 +36,11 @@ def main(argv=None) -> None:
     p.add_argument("--newton-hessian", default="dense", help="dense (MJX) or arrow (newton.py)")
     p.add_argument("--out", default="experiments/results/batch_sensitivity.jsonl")
     a = p.parse_args(argv)
-    cfg = ModelConfig(floor=FloorConfig(kind="soft"),
+    cfg = ModelConfig(floor=FloorConfig(kind="soft", slots_overflow="scored"),
                       sim=SimConfig(solver=a.solver, iterations=a.iterations, max_contact_points=a.cap,
                                     newton_hessian=a.newton_hessian,
-                                    # scored as simulated at the cap, as when it was measured
+                                    # scored as simulated at the cap and the slots, as when it
+                                    # was measured
                                     cap_overflow="scored"))
     ro = Rollout(Simulator(cfg), objective=ObjectiveConfig(duration=1.0))
     paper = jnp.asarray(load_params(PAPER_SOFT), jnp.float32)

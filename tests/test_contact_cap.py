@@ -91,7 +91,10 @@ def test_a_cap_the_contacts_reach_is_flagged_and_scored_as_lost(uncapped):
     lost = Rollout(sim).finish(sim.model_for(sim.default_params), carry)
     assert bool(lost.contact_overflow) and bool(lost.diverged) and float(lost.f) == np.inf
     assert not bool(lost.nonfinite)  # lost at the cap, not a numerical divergence
-    scored_cfg = dataclasses.replace(sim.cfg, sim=dataclasses.replace(sim.cfg.sim, cap_overflow="scored"))
+    # as a run of schema 7 or older resumes: neither the cap nor the slots (which this small robot
+    # overflows) counted
+    scored_cfg = dataclasses.replace(sim.cfg, sim=dataclasses.replace(sim.cfg.sim, cap_overflow="scored"),
+                                     floor=dataclasses.replace(sim.cfg.floor, slots_overflow="scored"))
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", UserWarning)
         scored_sim = Simulator(scored_cfg)
@@ -103,8 +106,9 @@ def test_a_cap_the_contacts_reach_is_flagged_and_scored_as_lost(uncapped):
 def test_a_link_touched_by_more_cells_than_its_slots_is_flagged():
     """The block slots are a cap too: a link that more cells touch at rest than it has slots
     loses contacts with force (`PoolState.lost`), which the device pool and the host pool count
-    alike and `Simulator.contact_overflow` flags under the default cap_overflow (not under
-    "scored"). Only the pool's update runs here (no physics step)."""
+    alike and `Simulator.contact_overflow` flags under the default floor.slots_overflow (not
+    under "scored", as runs of schema 8 and older resume; sim.cap_overflow is the cap's alone).
+    Only the pool's update runs here (no physics step)."""
     import mujoco
     from mujoco import mjx
 
@@ -124,8 +128,10 @@ def test_a_link_touched_by_more_cells_than_its_slots_is_flagged():
         assert host.lost == int(pool.lost)
         state = SimState(d, pool, jnp.zeros((), jnp.int32))
         lost[slots] = int(pool.lost), bool(sim.contact_overflow(state))
-        scored = dataclasses.replace(cfg, sim=dataclasses.replace(cfg.sim, cap_overflow="scored"))
+        scored = dataclasses.replace(cfg, floor=dataclasses.replace(cfg.floor, slots_overflow="scored"))
         assert not bool(Simulator(scored).contact_overflow(state))  # nothing counted
+        cap_scored = dataclasses.replace(cfg, sim=dataclasses.replace(cfg.sim, cap_overflow="scored"))
+        assert bool(Simulator(cap_scored).slots_overflow(state)) == (int(pool.lost) > 0)  # the cap's key alone
     print("cells touching a link beyond its slots, flagged:", lost)
     assert lost[2][0] > 0 and lost[2][1]
     assert lost[12] == (0, False)

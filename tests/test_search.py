@@ -162,27 +162,31 @@ def test_config_file_round_trip_and_errors():
         loads("[ga]\npopulation = 3.5\n")
 
 
-@pytest.mark.parametrize("key, old, new", [("newton_hessian", "dense", "arrow"),
-                                           ("solver_loop", "while", "auto"), ("line_search", "zoom", "auto"),
-                                           ("schur_solve", "cholesky", "auto"),
-                                           ("max_contact_points", 0, 384), ("cap_overflow", "scored", "diverged")])
-def test_saved_config_from_before_a_new_field_keeps_its_old_value(key, old, new):
+@pytest.mark.parametrize("section, key, old, new", [
+    ("sim", "newton_hessian", "dense", "arrow"), ("sim", "solver_loop", "while", "auto"),
+    ("sim", "line_search", "zoom", "auto"), ("sim", "schur_solve", "cholesky", "auto"),
+    ("sim", "max_contact_points", 0, 384), ("sim", "cap_overflow", "scored", "diverged"),
+    ("floor", "slots_overflow", "scored", "diverged")])
+def test_saved_config_from_before_a_new_field_keeps_its_old_value(section, key, old, new):
     """A run saved before `sim.newton_hessian` existed ran MJX's dense solve, and one saved before
     the solver choices became "auto" ran MJX's loops, and one saved before the default contact
-    cap ran every contact, scored as simulated: each must resume with what it ran; a
+    cap ran every contact, scored as simulated, and one saved before the slots' check scored a
+    run that lost contacts at the slots as simulated: each must resume with what it ran; a
     hand-written config without the key gets the new default. Saved files of those versions
     state no schema_version (version 1)."""
     old_text = "\n".join(line for line in dumps(SearchConfig()).splitlines()
                          if not line.startswith((key, "schema_version")))
-    assert getattr(loads(old_text).sim, key) == old
+    assert getattr(getattr(loads(old_text), section), key) == old
     # a file of the schema version that added the key, without it, is a hand edit: the default
     from snake_mjx.config.files import ADDED_IN
 
-    added = next(v for v, keys in ADDED_IN.items() if ("sim", key) in keys)
+    added = next(v for v, keys in ADDED_IN.items() if (section, key) in keys)
+    version_before = old_text.replace("\n", f"\nschema_version = {added - 1}\n", 1)
+    assert getattr(getattr(loads(version_before), section), key) == old  # e.g. a schema-8 run
     same_version = old_text.replace("\n", f"\nschema_version = {added}\n", 1)
-    assert getattr(loads(same_version).sim, key) == new
-    assert getattr(loads("[sim]\niterations = 4\n").sim, key) == new
-    assert getattr(loads(dumps(SearchConfig())).sim, key) == new
+    assert getattr(getattr(loads(same_version), section), key) == new
+    assert getattr(getattr(loads("[sim]\niterations = 4\n"), section), key) == new
+    assert getattr(getattr(loads(dumps(SearchConfig())), section), key) == new
 
 
 @pytest.mark.parametrize("path", sorted((Path(__file__).parents[1] / "experiments" / "configs").glob("*.toml")),

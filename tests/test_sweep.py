@@ -49,9 +49,9 @@ def test_soft_sweep_applies_each_members_floor_and_never_recompiles():
     # is checked is where each member's floor numbers go, not the floor's fidelity
     # (tests/test_floor.py); 167 s of a CI worker with 15 links and 12 slots, 71 s alone now.
     # 12 slots are too few for the gait (cells touching a link find no slot), which the default
-    # cap_overflow would score f = inf; "scored" simulates the runs as they come
-    cfg = group_cfg(SearchConfig(robot=SHORT_ROBOT, floor=FloorConfig(slots_per_link=12),
-                                 sim=SimConfig(cap_overflow="scored"), objective=SOFT_SHORT), "soft")
+    # slots_overflow would score f = inf; "scored" simulates the runs as they come
+    cfg = group_cfg(SearchConfig(robot=SHORT_ROBOT, floor=FloorConfig(slots_per_link=12, slots_overflow="scored"),
+                                 objective=SOFT_SHORT), "soft")
     ev = SweepEvaluator(cfg)
     params = load_params(TABLE1_SOFT)
     swept = ev(params, floor_params_of(cfg, [Floor("soft", 3e3, 1.0), Floor("soft", 3e4, 1.0)]),

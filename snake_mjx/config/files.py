@@ -23,7 +23,7 @@ RESOLVED_HEADER = "# snake_mjx search configuration (every value resolved)"
 # saved before it ran with, so that an older run resumes as it ran. A saved config.toml states
 # its version (`schema_version`); one without it is version 1. CHANGELOG.md says what each
 # version changed in the defaults.
-SCHEMA_VERSION = 8
+SCHEMA_VERSION = 9
 ADDED_IN = {
     2: {("sim", "newton_hessian"): "dense"},  # the default became "arrow" (solver/newton.py)
     3: {("sim", "solver_loop"): "while",  # the defaults became "auto" (config.AUTO_SOLVE)
@@ -35,6 +35,7 @@ ADDED_IN = {
     7: {("run", "patience"): 0, ("run", "min_generations"): 0},  # early stop (optim/search.py)
     8: {("sim", "max_contact_points"): 0,  # the default became a cap of 384 (physics/sim.py),
         ("sim", "cap_overflow"): "scored"},  # and a run that reaches a cap counts as diverged
+    9: {("floor", "slots_overflow"): "scored"},  # a run that loses a contact at the slots, too
 }
 
 

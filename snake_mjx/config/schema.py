@@ -78,6 +78,9 @@ class ServoConfig:
     reference_armature: float = 1.0e4
 
 
+CAP_OVERFLOWS = ("diverged", "scored")  # sim.cap_overflow, floor.slots_overflow: what a run that lost a contact scores
+
+
 @dataclasses.dataclass(frozen=True)
 class FloorConfig:
     """The floor of Sec. 2.2: a field of spring-mass-damper blocks, or the hard floor.
@@ -108,6 +111,11 @@ class FloorConfig:
     # Block slots per link. Cells owned by a link and within reach are put in its slots,
     # nearest first; the count that did not fit is reported as `overflow` (tests keep it 0).
     slots_per_link: int = 36
+    # What a rollout in which the slots dropped a contact with force scores (more cells touched a
+    # link at rest than it has slots: PoolState.lost): "diverged" scores it f = inf like the
+    # contact cap's overflow (Score.contact_overflow; sim.cap_overflow); "scored" scores every run
+    # as simulated: the scores of every run saved under schema version 8 or older.
+    slots_overflow: str = "diverged"
     # A cell joins the pool when its resting sphere is within R + r + capture_margin of the
     # link's axis, so a block is in place before the robot reaches it.
     capture_margin: float = 0.012
@@ -122,6 +130,8 @@ class FloorConfig:
             raise ValueError(f"floor friction must be >= 0, got {self.friction}")
         if self.condim not in (3, 4, 6):
             raise ValueError(f"floor condim must be 3, 4 or 6, got {self.condim}")
+        if self.slots_overflow not in CAP_OVERFLOWS:
+            raise ValueError(f"floor slots_overflow must be one of {CAP_OVERFLOWS}, got {self.slots_overflow!r}")
         for name in ("torsional_friction", "rolling_friction"):
             if getattr(self, name) < 0:
                 raise ValueError(f"floor {name} must be >= 0, got {getattr(self, name)}")
@@ -162,7 +172,6 @@ class FloorConfig:
 SOLVER_LOOPS = ("while", "unrolled_linesearch", "unrolled")  # SimConfig.solver_loop, newton.solve
 LINE_SEARCHES = ("zoom", "exact")  # SimConfig.line_search: MJX's zoom, or linesearch.exact_linesearch
 SCHUR_SOLVES = ("cholesky", "fused")  # SimConfig.schur_solve: cho_factor/cho_solve, or cholesky_kernel
-CAP_OVERFLOWS = ("diverged", "scored")  # SimConfig.cap_overflow: what a run that lost a contact scores
 # What SimConfig's "auto" solver_loop and line_search become on each JAX backend: the fastest
 # measured there, the same Newton iterates either way (tests/test_newton.py). On an H200 the soft
 # step at batch 256 took 4.23 ms with MJX's loops, 4.05 with the exact line search, 3.56 with it
@@ -233,12 +242,12 @@ class SimConfig:
     # constraint rows against the uncapped 2,308. The hard floor's 30 contacts never reach it.
     # Runs saved under schema version 7 or older ran uncapped (0) unless they set a cap.
     max_contact_points: int = 384
-    # What a rollout in which the cap may have dropped a contact with force scores (or the block
-    # pool did: more cells touched a link at rest than it has slots, `floor.slots_per_link`):
-    # "diverged" counts the pressing contacts each step (Score.contact_overflow) and scores such a
-    # run as diverged (f = inf), since its physics is not the floor's; "scored" counts nothing
-    # and scores every run as simulated, lost contacts and all: the program and the scores of
-    # every run saved under schema version 7 or older (so they resume as they ran).
+    # What a rollout in which the cap may have dropped a contact with force scores (the block
+    # slots' overflow: floor.slots_overflow): "diverged" counts the pressing contacts each step
+    # (Score.contact_overflow) and scores such a run as diverged (f = inf), since its physics is
+    # not the floor's; "scored" counts nothing and scores every run as simulated, lost contacts
+    # and all: the program and the scores of every run saved under schema version 7 or older (so
+    # they resume as they ran).
     cap_overflow: str = "diverged"
 
     def __post_init__(self):

@@ -193,9 +193,9 @@ class Simulator:
 
     def contact_overflow(self, state: SimState) -> jax.Array:
         """() bool: a contact with force may have been dropped in some step so far, by either of
-        the soft floor's two caps (`cap_overflow`, `slots_overflow`). Nothing is counted under
-        SimConfig.cap_overflow = "scored". A rollout that overflows is scored like a diverged
-        one (f = inf: `Rollout.finish`)."""
+        the soft floor's two caps (`cap_overflow`, `slots_overflow`; neither counts under its
+        "scored": sim.cap_overflow, floor.slots_overflow). A rollout that overflows is scored
+        like a diverged one (f = inf: `Rollout.finish`)."""
         return self.cap_overflow(state) | self.slots_overflow(state)
 
     def cap_overflow(self, state: SimState) -> jax.Array:
@@ -209,8 +209,8 @@ class Simulator:
     def slots_overflow(self, state: SimState) -> jax.Array:
         """() bool: a link's block slots dropped a contact with force (more cells touched it at
         rest than it has slots: `PoolState.lost`). Never on the hard floor or under
-        cap_overflow = "scored"."""
-        if self.pool is None or self.cfg.sim.cap_overflow != "diverged":
+        floor.slots_overflow = "scored"."""
+        if self.pool is None or self.cfg.floor.slots_overflow != "diverged":
             return jnp.zeros((), bool)
         return state.pool.lost > 0
 

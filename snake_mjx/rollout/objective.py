@@ -18,7 +18,8 @@ class Score(NamedTuple):
     P: jax.Array  # W, Eq. 6
     f: jax.Array  # Eq. 4 (inf for a diverged simulation)
     # bool: scored as lost (f = inf): non-finite numbers (`nonfinite`), or contacts lost at the
-    # cap or the block slots (`contact_overflow`) under sim.cap_overflow = "diverged", the default
+    # cap or the block slots (`contact_overflow`) under sim.cap_overflow or floor.slots_overflow
+    # = "diverged", the defaults
     diverged: jax.Array
     com_start: jax.Array  # (3,) centre of mass at t = 0 (after settling)
     com_end: jax.Array  # (3,) centre of mass at t = T
@@ -37,8 +38,8 @@ def score(com_start: jax.Array, com_end: jax.Array, work: jax.Array, nonfinite: 
           cfg: ObjectiveConfig, contact_overflow: jax.Array = False) -> Score:
     """Eqs. 4-6 from the centre of mass at 0 and T and the work W; f = inf when diverged: when
     the simulation went non-finite (`nonfinite`, or non-finite travel or work), or when the
-    contact cap overflowed (`Simulator.contact_overflow`, which reports one only under
-    SimConfig.cap_overflow = "diverged").
+    contact cap or the block slots overflowed (`Simulator.contact_overflow`, which reports one
+    only under sim.cap_overflow or floor.slots_overflow = "diverged").
 
     |d| is the horizontal travel (the paper's Figure 9 measures it on the floor plane), so the
     robot's sinkage into a soft floor does not count as movement.
