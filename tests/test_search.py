@@ -199,6 +199,39 @@ def test_every_experiment_config_loads(path):
     assert loads(dumps(cfg)) == cfg
 
 
+def test_every_committed_checkpoint_continues_with_its_config(tmp_path):
+    """experiments/search_floor.sh NAME continues experiments/results/search_NAME/ from its
+    committed checkpoint with experiments/configs/(NAME|repro_NAME).toml and --runs 3: the saved
+    config must be that config (a default that changed since it ran is pinned in the file), and
+    the checkpoint must read back into that config's optimiser state."""
+    import shutil
+
+    from snake_mjx.config.files import apply, load
+    from snake_mjx.optim import engine
+    from snake_mjx.optim.checkpoint import Checkpoints
+    from snake_mjx.optim.search import check_saved_config
+
+    experiments = Path(__file__).parents[1] / "experiments"
+    committed = sorted(d for d in (experiments / "results").glob("search_*") if (d / "checkpoints").is_dir())
+    assert committed  # the committed T = 30 s soft search at least
+    for dest in committed:
+        name = dest.name[len("search_"):]
+        config = experiments / "configs" / f"{name}.toml"
+        config = config if config.exists() else experiments / "configs" / f"repro_{name}.toml"
+        cfg = apply(load(config), {"run": {"runs": 3}})
+        check_saved_config(dest, cfg)
+        copy = shutil.copytree(dest / "checkpoints", tmp_path / name)  # orbax may tidy what it opens
+        ckpt = Checkpoints(copy, cfg.run.keep_checkpoints)
+        try:
+            restored = ckpt.latest()
+        finally:
+            ckpt.close()
+        assert restored is not None, f"{dest}/checkpoints does not read back"
+        generation, tree = restored
+        _, history = engine.from_tree(tree, cfg.ga)
+        assert history.shape == (3, generation, len(engine.HISTORY_FIELDS))
+
+
 def digest(folder: Path) -> dict:
     return {str(p.relative_to(folder)): hashlib.sha256(p.read_bytes()).hexdigest()
             for p in sorted(folder.rglob("*")) if p.is_file()}
