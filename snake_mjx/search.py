@@ -1,11 +1,12 @@
 """`python -m snake_mjx.search`: search of CPG parameters (the GA of Sec. 4.2) on a floor.
 
 Without arguments it runs a small real search (hard floor, 32 individuals, 12 generations,
-T = 4 s; about 5 minutes on a 2-core CPU, seconds per generation on a GPU, which JAX uses when
+T = 4 s; about 3 minutes on a 2-core CPU, seconds per generation on a GPU, which JAX uses when
 present). The paper's setup is `--config experiments/configs/paper_soft.toml`.
 
 While it runs it prints one line per generation. In --out it keeps:
   history.csv      one row per generation: best, mean and worst f, best V and P, diverged count
+                   and how many of those lost contacts (cap or block slots)
   best.json        the best parameters (Table 1 keys) with f, V, P and the generation found
   config.toml      the fully resolved configuration
   convergence.png  f over generations (Figure 11 style)

@@ -35,7 +35,7 @@ def quadratic(params, keys, noise=1e-3):
     """f = 1 + squared distance to TARGET, plus a little seeded noise (so keys matter)."""
     f = 1.0 + jnp.sum((params - TARGET) ** 2, -1)
     f = f + noise * jax.vmap(jax.vmap(jax.random.uniform))(keys)
-    return engine.Fitness(f, 1.0 / f, jnp.sum(params, -1), jnp.zeros(f.shape, bool))
+    return engine.Fitness(f, 1.0 / f, jnp.sum(params, -1), jnp.zeros(f.shape, bool), jnp.zeros(f.shape, bool))
 
 
 def cfg_of(generations=6, population=16, runs=1, every=2) -> SearchConfig:
@@ -56,7 +56,7 @@ def test_search_improves_and_best_never_worsens(tmp_path):
     exact = lambda p, k: quadratic(p, k, noise=0.0)  # noqa: E731
     assert run(cfg_of(generations=12), tmp_path, objective=exact) == 0
     h = np.loadtxt(tmp_path / "history.csv", delimiter=",", skiprows=1)
-    assert h.shape == (12, 7)
+    assert h.shape == (12, len(engine.HISTORY_FIELDS))
     best_so_far = np.minimum.accumulate(h[:, 1])
     assert np.all(np.diff(h[:, 1]) <= 0)  # elitism: the best of a generation never gets worse
     assert best_so_far[-1] - 1 < 0.5 * (h[0, 1] - 1)  # distance to the target halved
@@ -76,7 +76,7 @@ def test_internal_genes_reach_best_json_and_load_back(tmp_path):
     def objective(params, keys):
         seen.append(params.shape)
         f = 1.0 + jnp.sum((params - target) ** 2, -1)
-        return engine.Fitness(f, 1.0 / f, jnp.sum(params, -1), jnp.zeros(f.shape, bool))
+        return engine.Fitness(f, 1.0 / f, jnp.sum(params, -1), jnp.zeros(f.shape, bool), jnp.zeros(f.shape, bool))
 
     cfg = dataclasses.replace(cfg_of(generations=3), ga=dataclasses.replace(cfg_of().ga, internal_genes=True))
     assert run(cfg, tmp_path, objective=objective) == 0
@@ -149,6 +149,43 @@ def test_nan_individual_ranks_last_and_the_run_goes_on(tmp_path):
     assert np.all(np.isfinite(h[:, 1:6]))  # statistics over the others
     best = json.loads((tmp_path / "best.json").read_text())
     assert np.isfinite(best["f"]) and best["f"] == pytest.approx(h[:, 1].min(), rel=1e-6)
+
+
+def test_lost_contacts_are_counted_apart_from_the_diverged(tmp_path):
+    """An individual that lost a contact with force (f = inf, Fitness.lost_contacts) is counted
+    among the diverged and again in `lost_contacts`, in history.csv and the progress line; a
+    checkpoint written before that column existed resumes with it unknown (NaN)."""
+    def losing(params, keys):
+        fit = quadratic(params, keys)
+        lost = jnp.zeros(fit.f.shape, bool).at[:, :2].set(True)  # two lost contacts,
+        inf = lost.at[:, 2].set(True)  # and one more went non-finite
+        return fit._replace(f=jnp.where(inf, jnp.inf, fit.f), diverged=inf, lost_contacts=lost)
+
+    col = {k: i for i, k in enumerate(engine.HISTORY_FIELDS)}
+    messages = []
+    cfg = cfg_of(generations=2, every=1)
+    assert Search(cfg, tmp_path / "a", objective=losing, log=messages.append).run() == 0
+    h = np.loadtxt(tmp_path / "a" / "history.csv", delimiter=",", skiprows=1)
+    assert np.all(h[:, col["diverged"]] == 3) and np.all(h[:, col["lost_contacts"]] == 2)
+    assert any("diverged 3 (2 lost contacts)" in m for m in messages)
+    # the same search's checkpoint as an older snake_mjx wrote it: a history of 7 columns
+    from snake_mjx.optim.checkpoint import Checkpoints
+
+    ckpt = Checkpoints(tmp_path / "a" / "checkpoints", cfg.run.keep_checkpoints)
+    generation, tree = ckpt.latest()
+    old = Checkpoints(tmp_path / "b" / "checkpoints", cfg.run.keep_checkpoints)
+    old.save(generation, {**tree, "history": tree["history"][..., :col["lost_contacts"]]})
+    ckpt.close()
+    old.close()
+    reread = Checkpoints(tmp_path / "b" / "checkpoints", cfg.run.keep_checkpoints)
+    _, history = engine.from_tree(reread.latest()[1], cfg.ga)
+    reread.close()
+    assert history.shape == (1, 2, len(engine.HISTORY_FIELDS)) and np.all(np.isnan(history[..., -1]))
+    assert run(cfg_of(generations=3, every=1), tmp_path / "b", objective=losing) == 0
+    rows = (tmp_path / "b" / "history.csv").read_text().splitlines()
+    assert rows[0].endswith(",diverged,lost_contacts") and rows[1].endswith(",3,nan") and rows[3].endswith(",3,2")
+    np.testing.assert_array_equal(np.loadtxt(tmp_path / "b" / "history.csv", delimiter=",", skiprows=1)[:2, :-1],
+                                  h[:, :-1])  # the resumed search is the same one
 
 
 def test_config_file_round_trip_and_errors():
@@ -341,7 +378,7 @@ def test_evaluations_score_each_individual_as_the_mean_of_k_draws(tmp_path):
 
     def noise(params, keys):
         f = 1.0 + jax.vmap(jax.vmap(jax.random.uniform))(keys)
-        return engine.Fitness(f, 1.0 / f, jnp.ones_like(f), jnp.zeros(f.shape, bool))
+        return engine.Fitness(f, 1.0 / f, jnp.ones_like(f), jnp.zeros(f.shape, bool), jnp.zeros(f.shape, bool))
 
     best = {}
     for k in (1, 32):
@@ -364,7 +401,8 @@ def test_patience_stops_a_converged_search_and_a_resumed_one_stays_stopped(tmp_p
     """run.patience: a search whose best stopped improving ends early (after min_generations),
     checkpointed, and running it again does nothing more; without patience it runs them all."""
     flat = lambda p, k: engine.Fitness(jnp.ones(p.shape[:2]), jnp.ones(p.shape[:2]),  # noqa: E731
-                                       jnp.ones(p.shape[:2]), jnp.zeros(p.shape[:2], bool))
+                                       jnp.ones(p.shape[:2]), jnp.zeros(p.shape[:2], bool),
+                                       jnp.zeros(p.shape[:2], bool))
     cfg = dataclasses.replace(cfg_of(generations=30), run=RunConfig(patience=3, min_generations=5))
     messages = []
     assert Search(cfg, tmp_path / "p", objective=flat, log=messages.append).run() == 0

@@ -26,7 +26,10 @@ from snake_mjx.physics.floor import FloorParams
 from snake_mjx.optim.sharding import over_devices
 
 # Columns of a run's history (one row per generation); f statistics are over finite f.
-HISTORY_FIELDS = ("generation", "best_f", "mean_f", "worst_f", "best_V", "best_P", "diverged")
+# `diverged` counts the individuals scored f = inf; `lost_contacts` how many of those lost a
+# contact with force at the contact cap or the block slots rather than going non-finite
+# (NaN in the rows of a checkpoint written before the column existed).
+HISTORY_FIELDS = ("generation", "best_f", "mean_f", "worst_f", "best_V", "best_P", "diverged", "lost_contacts")
 
 
 class Fitness(NamedTuple):
@@ -36,6 +39,7 @@ class Fitness(NamedTuple):
     V: jax.Array
     P: jax.Array
     diverged: jax.Array
+    lost_contacts: jax.Array  # bool: lost a contact with force (Score.contact_overflow)
 
 
 Objective = Callable[[jax.Array, jax.Array], Fitness]
@@ -104,7 +108,8 @@ def history_rows(generation: jax.Array, fit: Fitness) -> jax.Array:
     worst = jnp.where(n_ok > 0, jnp.max(jnp.where(ok, fit.f, -jnp.inf), 1), jnp.nan)
     best_f = jnp.where(n_ok > 0, take(fit.f), jnp.nan)
     return jnp.stack([generation.astype(jnp.float32), best_f, mean, worst,
-                      take(fit.V), take(fit.P), jnp.sum(~ok, 1).astype(jnp.float32)], axis=1)
+                      take(fit.V), take(fit.P), jnp.sum(~ok, 1).astype(jnp.float32),
+                      jnp.sum(fit.lost_contacts, 1).astype(jnp.float32)], axis=1)
 
 
 @functools.lru_cache(maxsize=16)
@@ -124,7 +129,7 @@ def repeated(objective: Objective, k: int) -> Objective:
         shape = lambda x: x.reshape(R, P, k)  # noqa: E731
         f = jnp.where(jnp.isfinite(shape(fit.f)), shape(fit.f), jnp.inf)
         return Fitness(jnp.mean(f, -1), jnp.mean(shape(fit.V), -1), jnp.mean(shape(fit.P), -1),
-                       jnp.any(shape(fit.diverged), -1))
+                       jnp.any(shape(fit.diverged), -1), jnp.any(shape(fit.lost_contacts), -1))
 
     return mean_of_k
 
@@ -176,10 +181,18 @@ def to_tree(state: SearchState, history: np.ndarray, cfg: GAConfig) -> dict:
 
 
 def from_tree(tree: dict, cfg: GAConfig) -> tuple[SearchState, np.ndarray]:
-    """The state and history of a checkpoint written by `to_tree` under the same `cfg`."""
+    """The state and history of a checkpoint written by `to_tree` under the same `cfg`; a
+    history written before a column of HISTORY_FIELDS existed gets NaN in it (not known)."""
     opt = optimizer(cfg).from_tree({k: v for k, v in tree.items() if k not in RECORD_KEYS + ("history",)})
     state = SearchState(opt, *(jnp.asarray(tree[k]) for k in RECORD_KEYS))
-    return state, np.asarray(tree["history"], np.float32)
+    history = np.asarray(tree["history"], np.float32)
+    missing = len(HISTORY_FIELDS) - history.shape[-1]
+    if missing < 0:
+        raise ValueError(f"a checkpoint history of {history.shape[-1]} columns: this snake_mjx knows "
+                         f"{len(HISTORY_FIELDS)} ({', '.join(HISTORY_FIELDS)})")
+    if missing:
+        history = np.concatenate([history, np.full(history.shape[:-1] + (missing,), np.nan, np.float32)], -1)
+    return state, history
 
 
 @functools.lru_cache(maxsize=16)
@@ -249,7 +262,7 @@ def _rollout_objective(cfg: SearchConfig, floors_key, aggregate: Optional[str]) 
         shape = lambda x: x.reshape(R, P, F)  # noqa: E731
         f, V, Pw, div = shape(s.f), shape(s.V), shape(s.P), shape(s.diverged)
         return Fitness(aggregate_floors(f, aggregate), jnp.mean(V, -1), jnp.mean(Pw, -1),
-                       jnp.any(div, -1))
+                       jnp.any(div, -1), jnp.any(shape(s.contact_overflow), -1))
 
     return objective
 

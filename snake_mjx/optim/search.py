@@ -53,8 +53,9 @@ def history_csv(history: np.ndarray) -> str:
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(HISTORY_FIELDS)
-    for row in history:
-        w.writerow([int(row[0])] + [f"{x:.9g}" for x in row[1:-1]] + [int(row[-1])])
+    counts = {HISTORY_FIELDS.index(k) for k in ("generation", "diverged", "lost_contacts")}
+    for row in history:  # counts as integers ("nan" where a column is not known)
+        w.writerow([int(x) if i in counts and np.isfinite(x) else f"{x:.9g}" for i, x in enumerate(row)])
     return buf.getvalue()
 
 
@@ -119,7 +120,8 @@ class Search:
             ckpt.close()
             return 2
         if restored is None:
-            state, history = engine.init(self.seeds, cfg.ga), np.zeros((len(self.seeds), 0, 7), np.float32)
+            state = engine.init(self.seeds, cfg.ga)
+            history = np.zeros((len(self.seeds), 0, len(engine.HISTORY_FIELDS)), np.float32)
         else:
             state, history = engine.from_tree(restored[1], cfg.ga)
             self.log(f"resuming {out} from checkpoint at generation {restored[0]}")
@@ -216,7 +218,8 @@ class Search:
         for name, r in zip(self.names, rows):
             who = f"{name} " if len(self.names) > 1 else ""
             self.log(f"{who}gen {done:4d}/{total}  best f {r[1]:10.3f}  mean f {r[2]:10.3f}  "
-                     f"best V {r[4]:.4f} m/s  P {r[5]:7.3f} W  diverged {int(r[6])}  "
+                     f"best V {r[4]:.4f} m/s  P {r[5]:7.3f} W  diverged {int(r[6])}"
+                     + (f" ({int(r[7])} lost contacts)" if r[7] > 0 else "") + "  "
                      f"{times[-1]:7.2f} s/gen  ETA {_clock(eta)}")
 
     def _write(self, state, history: np.ndarray) -> None:
