@@ -17,6 +17,8 @@ import time
 
 import numpy as np
 
+from snake_mjx.perf.levers import levers_of, model_config
+
 # The paper's Table 1 gaits drive the CPU-baseline rollouts: the hard-floor set on the hard
 # floor and the full field, the soft-floor set on the near-robot floor.
 TABLE1_HARD = "table1_hard"
@@ -95,15 +97,10 @@ def bench_c(floor: str, steps: int, processes: int) -> dict:
 # ---- the fair pool: the MJX model's own MJCF in plain MuJoCo (soft: the near-robot floor) ------
 def c_pool_config(solver: str, iterations: int, floor: str = "soft", slots_per_link: int | None = None):
     """The floor's ModelConfig under a plain-MuJoCo solver setting (MuJoCo runs float64), with
-    `slots_per_link` block slots a link on the soft floor (None: the default), so that the pool
-    steps the same model as an MJX row run with that lever."""
-    import dataclasses
-
-    from snake_mjx.config import FloorConfig, ModelConfig
-
-    slots = {"slots_per_link": slots_per_link} if slots_per_link is not None and floor == "soft" else {}
-    cfg = ModelConfig(floor=FloorConfig(kind=floor, **slots))
-    return dataclasses.replace(cfg, sim=dataclasses.replace(cfg.sim, solver=solver, iterations=iterations))
+    `slots_per_link` block slots a link on the soft floor (None: the default): a bench row's
+    config (`perf.levers.model_config`), so that the pool steps the same model as an MJX row run
+    with that lever."""
+    return model_config(floor, solver, iterations=iterations, slots_per_link=slots_per_link)
 
 
 def _c_pool_rollout_worker(args) -> tuple[float, float, int, int]:
@@ -144,7 +141,7 @@ def bench_c_pool_rollout(duration: float, processes: int, solver: str = "Newton"
     secs = np.array([r[0] for r in res])
     return {"engine": "mujoco-c-pool-rollout", "floor": floor,
             "model": "near-robot block pool" if floor == "soft" else "same MJCF",
-            "slots_per_link": cfg.floor.slots_per_link if floor == "soft" else 0, "nv": res[0][3],
+            "slots_per_link": levers_of(cfg)["slots_per_link"], "nv": res[0][3],
             "solver": solver, "iterations": iterations, "processes": processes,
             "duration": duration, "steps": res[0][2], "s_per_rollout": float(secs.mean()),
             "rollouts_per_s": float(processes / secs.mean()),
@@ -189,6 +186,6 @@ def c_pool_fidelity(solver: str, iterations: int, floor: str = "soft", slots_per
     overflow = pools[0].overflow if pools else 0
     entered = pools[0].entered_in_contact if pools else 0
     return {"engine": "mujoco-c-pool-fidelity", "floor": floor, "solver": solver, "iterations": iterations,
-            "slots_per_link": cfg.floor.slots_per_link if floor == "soft" else 0, **fid, "pool_overflow": overflow, "entered_in_contact": entered,
+            "slots_per_link": levers_of(cfg)["slots_per_link"], **fid, "pool_overflow": overflow, "entered_in_contact": entered,
             "passes": (fid["com_deviation_over_path"] < 0.10 and fid["min_tactile_corr"] >= 0.9
                        and fid["max_mean_tactile_error"] < 0.10 and overflow == 0 and entered == 0)}
