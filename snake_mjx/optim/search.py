@@ -144,16 +144,15 @@ class Search:
                  f"{cfg.floor.kind} floor, T = {cfg.objective.duration:g} s, generations "
                  f"{done}/{total}, on {where}{solve}")
         if cfg.floor.kind == "soft":
-            cap, slots = cfg.sim.max_contact_points, cfg.floor.slots_per_link
-            checked = {"cap_overflow": cfg.sim.cap_overflow, "slots_overflow": cfg.floor.slots_overflow}
-            lost_at = [where for where, key in (("the cap", "cap_overflow"), ("the slots", "slots_overflow"))
-                       if checked[key] == "diverged"]
-            unchecked = ", ".join(f"{key} = 'scored'" for key, value in checked.items() if value != "diverged")
-            counted = (f"a run that loses a contact with force at {' or '.join(lost_at)} counts as diverged"
-                       if lost_at else "")
-            scored = f"not checked ({unchecked}): scored as simulated" if unchecked else ""
-            self.log(f"contact cap {cap or 'none'}, {slots} block slots a link: "
-                     + "; ".join(part for part in (counted, scored) if part))
+            checks = (("the cap", "cap_overflow", cfg.sim.cap_overflow),
+                      ("the slots", "slots_overflow", cfg.floor.slots_overflow))
+            lost_at = [where for where, _, value in checks if value == "diverged"]
+            unchecked = [f"{key} = 'scored'" for _, key, value in checks if value != "diverged"]
+            parts = ([f"a run that loses a contact with force at {' or '.join(lost_at)} counts as diverged"]
+                     if lost_at else []) + (
+                [f"not checked ({', '.join(unchecked)}): scored as simulated"] if unchecked else [])
+            self.log(f"contact cap {cfg.sim.max_contact_points or 'none'}, {cfg.floor.slots_per_link} "
+                     f"block slots a link: " + "; ".join(parts))
         # A signal only sets a flag (an exception raised inside a running XLA computation, e.g.
         # in a host callback, would be lost in it); the loop stops at the next check: while
         # waiting for the device (the unfinished generation is dropped) or after a generation.

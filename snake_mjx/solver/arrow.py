@@ -194,22 +194,22 @@ class RowGroups(NamedTuple):
     n_single: int  # rows before the pyramidal contacts, each its own group
     spans: tuple  # ((contacts, rows_each), ...) per condim with contacts
 
+    def _contacts(self, x: jax.Array) -> list[jax.Array]:
+        """x's (..., nefc) pyramidal rows as (..., contacts, rows_each) blocks, one per span."""
+        blocks, start = [], self.n_single
+        for count, each in self.spans:
+            blocks.append(x[..., start: start + count * each].reshape(x.shape[:-1] + (count, each)))
+            start += count * each
+        return blocks
+
     def sum(self, x: jax.Array) -> jax.Array:
         """(..., nefc) -> (..., ngroups): each group's rows summed (a contact's rows added first,
         so that a scatter into the blocks adds one term a contact, not one a row)."""
-        parts, start = [x[..., : self.n_single]], self.n_single
-        for count, each in self.spans:
-            parts.append(x[..., start: start + count * each].reshape(x.shape[:-1] + (count, each)).sum(-1))
-            start += count * each
-        return jnp.concatenate(parts, axis=-1)
+        return jnp.concatenate([x[..., : self.n_single]] + [c.sum(-1) for c in self._contacts(x)], axis=-1)
 
     def first(self, x: jax.Array) -> jax.Array:
         """(nefc,) -> (ngroups,): each group's first row (its block, the same for all its rows)."""
-        parts, start = [x[: self.n_single]], self.n_single
-        for count, each in self.spans:
-            parts.append(x[start: start + count * each: each])
-            start += count * each
-        return jnp.concatenate(parts)
+        return jnp.concatenate([x[: self.n_single]] + [c[:, 0] for c in self._contacts(x)])
 
 
 def row_groups(d: mjx.Data, nefc: int) -> RowGroups:
