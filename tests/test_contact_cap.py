@@ -63,14 +63,17 @@ def test_a_cap_above_the_pressing_contacts_changes_only_their_order(uncapped):
     assert abs(int(capped.contact_peak) - peak) <= 1  # a contact at its margin may round either way
     assert not bool(capped_sim.cap_overflow(capped))
     # The two programs hold the contacts in different orders and counts, so they sum the rows in
-    # different orders. A chain lying on many contacts makes that round-off a visible difference of
-    # the trajectory, as large as the precision's own: this same uncapped run in float32 and in
-    # float64 differs by 2.5e-5 m of the COM and by 1.4% of the peak support in one step. The
-    # tolerances are twice that band. How the support splits among
+    # different orders. A chain lying on many contacts makes that a visible difference of the
+    # trajectory, as large as the precision's own. Measured on this run: the same two programs in
+    # float64 differ by 4.2e-5 m of the COM (so the gap is the 4-iteration solve's sensitivity to
+    # the rows' order, not float32's round-off); float32 against
+    # float64 by 2.7e-5 m uncapped and 4.1e-5 m capped (8.0e-5 m with the Schur complement formed
+    # through the block coupling B); and by 1.7% of the peak support in one step. The tolerances
+    # are about twice that band. How the support splits among
     # the links is nearly indeterminate (4 Newton iterations from a reordered sum land elsewhere in
     # that near-null space, up to 19% of one link's s_i in one step), so each link's signal is
     # compared over the run.
-    np.testing.assert_allclose(capped_trace.com, trace.com, atol=5e-5)
+    np.testing.assert_allclose(capped_trace.com, trace.com, atol=1e-4)
     np.testing.assert_allclose(capped_trace.joint_pos, trace.joint_pos, atol=1e-4)
     weight = float(np.abs(trace.support_force).max())
     np.testing.assert_allclose(capped_trace.support_force, trace.support_force, atol=0.03 * weight)

@@ -79,7 +79,8 @@ def _directions(m, d, layout):
     dense = jax.scipy.linalg.cho_solve(jax.scipy.linalg.cho_factor(hessian), grad)
     rows = arrow.split_rows(jac, layout)
     ours = [newton.arrow_hessian_solve(m, d, ctx.active, grad, layout, rows, how) for how in ("cholesky", "fused")]
-    return dense, ours, ctx.active.sum(), hessian, grad
+    coupled = newton.arrow_hessian_solve(m, d, ctx.active, grad, layout._replace(blocks_exclusive=False), rows)
+    return dense, ours + [coupled], ctx.active.sum(), hessian, grad
 
 
 def test_applied_body_forces_as_mjx_accumulates_them(pressed):
@@ -128,12 +129,16 @@ def test_arrow_smooth_acceleration_as_accurate_as_mjx_solve_m(pressed):
 def test_arrow_direction_equals_dense_cholesky(pressed):
     """The arrow solve's direction against MJX's dense Cholesky of all nv dofs, with the Schur
     complement solved by cho_solve and by cholesky_kernel's fused kernel (schur_solve "fused",
-    Pallas's interpreter on the CPU): the same direction to float round-off."""
+    Pallas's interpreter on the CPU), and formed in the row groups' space (the floor's blocks are
+    exclusive) and through the block coupling B (what a model whose blocks are not gets): the same
+    direction to float round-off."""
     sim, m, d = pressed
-    dense, (ours, fused), n_active, hessian, grad = jax.jit(lambda m, d: _directions(m, d, sim.arrow))(m, d)
+    assert sim.arrow.blocks_exclusive
+    dense, (ours, fused, coupled), n_active, hessian, grad = jax.jit(lambda m, d: _directions(m, d, sim.arrow))(m, d)
     assert n_active > 100  # the robot presses many blocks: the block part of H is not trivial
-    dense, ours, fused = np.asarray(dense), np.asarray(ours), np.asarray(fused)
+    dense, ours, fused, coupled = np.asarray(dense), np.asarray(ours), np.asarray(fused), np.asarray(coupled)
     assert np.linalg.norm(fused - ours) <= 1e-4 * np.linalg.norm(ours)
+    assert np.linalg.norm(coupled - ours) <= 1e-4 * np.linalg.norm(ours)
     assert np.all(np.isfinite(ours))
     assert np.linalg.norm(ours - dense) <= 1e-3 * np.linalg.norm(dense)
     # against the float64 solve of the same (float32) system, the arrow solve is no less exact
@@ -278,7 +283,20 @@ def test_arrow_layout_rejects_coupled_dofs(pressed):
     paired.pair_geom1[0], paired.pair_geom2[0] = block_geoms[0], block_geoms[1]
     with pytest.raises(ValueError, match="two block geoms"):
         arrow.arrow_layout(paired, blocks)
-    arrow.arrow_layout(sim.mj_model, blocks)  # the model itself passes
+    assert arrow.arrow_layout(sim.mj_model, blocks).blocks_exclusive  # the model itself passes
+    # a block sphere paired with a second link, and a limited block slide: two row groups can then
+    # touch one block, and the direction keeps the block coupling
+    own_pair = np.flatnonzero(sim.mj_model.pair_geom1 == block_geoms[0])[0]
+    other_link = next(p for p in range(sim.mj_model.npair)
+                      if sim.mj_model.pair_geom2[p] != sim.mj_model.pair_geom2[own_pair])
+    shared = copy.deepcopy(sim.mj_model)
+    shared.pair_geom1[other_link] = block_geoms[0]
+    limited = copy.deepcopy(sim.mj_model)
+    limited.jnt_limited[sim.mj_model.dof_jntid[sim.mj_model.body_dofadr[sim.mj_model.geom_bodyid[block_geoms[0]]]]] = 1
+    for model in (shared, limited):
+        counts = arrow.groups_per_block(model, blocks)
+        assert counts.max() == 2 and np.sum(counts == 2) == 1
+        assert not arrow.arrow_layout(model, blocks).blocks_exclusive
     # the Simulator's split: the servo references are block dofs too (each servo's tendon touches
     # its reference alone among them), leaving the robot's own dofs dense (free joint and hinges)
     assert sim.arrow.robot_dof.size == 6 + (N_LINKS - 1)

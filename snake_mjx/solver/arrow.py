@@ -47,6 +47,10 @@ class ArrowLayout(NamedTuple):
     body_robot_mask: np.ndarray  # (nbody, nr) bool: robot dof j moves body b
     body_block: np.ndarray  # (nbody,) index into block_dof of the body's dof, -1 if not a block
     tree: TreePasses  # the body tree's passes (the blocks are leaves): snake_mjx.solver.treepass
+    # every block dof can be touched by one row group at most (`groups_per_block`): the Newton
+    # direction's Schur complement is then formed in the groups' space, without the (nr, nb)
+    # block coupling (newton.arrow_hessian_solve)
+    blocks_exclusive: bool
 
     def assemble(self, robot_part: jax.Array, block_part: jax.Array) -> jax.Array:
         """The (nv,) vector with these values at the robot and at the block dofs."""
@@ -122,6 +126,7 @@ def arrow_layout(mj_model: mujoco.MjModel, block_dof: np.ndarray) -> ArrowLayout
         moves[b, mj_model.dof_bodyid == b] = True
     body_block = np.full(mj_model.nbody, -1, np.int64)
     body_block[body] = np.arange(block_dof.size)
+    exclusive = bool(groups_per_block(mj_model, block_dof).max(initial=0) <= 1)
     return ArrowLayout(
         robot_dof=robot_dof,
         block_dof=block_dof,
@@ -132,7 +137,40 @@ def arrow_layout(mj_model: mujoco.MjModel, block_dof: np.ndarray) -> ArrowLayout
         body_robot_mask=moves[:, robot_dof],
         body_block=body_block,
         tree=tree_passes(mj_model),
+        blocks_exclusive=exclusive,
     )
+
+
+def groups_per_block(mj_model: mujoco.MjModel, block_dof: np.ndarray) -> np.ndarray:
+    """(nb,) the most row groups (`RowGroups`: a contact's rows together, every other row alone)
+    that can touch each of `block_dof` in any state, from the model's structure alone: a dof's
+    frictionloss row, a limited joint's row, a row of each tendon through the joint with
+    frictionloss or a limit, and the contacts of every geom pair with a geom on the dof's body (as
+    many as MJX 3.17.0's collision function for the pair's types emits). An overcount is safe: it
+    only keeps the block coupling. On the package's floors each block slot's sphere is paired with
+    its own link's capsule (one contact) and has no other row, and each servo reference has its
+    tendon's frictionloss row, so every count is 0 or 1."""
+    from mujoco.mjx._src import collision_driver
+
+    block_dof = np.asarray(block_dof, np.int64)
+    count = np.zeros(mj_model.nv, np.int64)
+    count += mj_model.dof_frictionloss > 0
+    joint_dof = mj_model.jnt_dofadr
+    slide_hinge = np.isin(mj_model.jnt_type, (mujoco.mjtJoint.mjJNT_SLIDE, mujoco.mjtJoint.mjJNT_HINGE))
+    np.add.at(count, joint_dof[slide_hinge & (mj_model.jnt_limited != 0)], 1)
+    for tendon in np.flatnonzero((mj_model.tendon_frictionloss > 0).astype(int) + (mj_model.tendon_limited != 0)):
+        rows = int(mj_model.tendon_frictionloss[tendon] > 0) + int(mj_model.tendon_limited[tendon] != 0)
+        wraps = slice(mj_model.tendon_adr[tendon], mj_model.tendon_adr[tendon] + mj_model.tendon_num[tendon])
+        joints = mj_model.wrap_objid[wraps][mj_model.wrap_type[wraps] == mujoco.mjtWrap.mjWRAP_JOINT]
+        np.add.at(count, joint_dof[joints], rows)
+    body_dof = np.full(mj_model.nbody, -1, np.int64)
+    body_dof[mj_model.dof_bodyid[block_dof]] = block_dof
+    for key, pairs in collision_driver._geom_groups(mj_model).items():
+        ncon = collision_driver._COLLISION_FUNC[key.types].ncon
+        for g1, g2, _ in pairs:
+            for dof in {body_dof[mj_model.geom_bodyid[g1]], body_dof[mj_model.geom_bodyid[g2]]} - {-1}:
+                count[dof] += ncon
+    return count[block_dof]
 
 
 def mass_parts(m: mjx.Model, d: mjx.Data, arrow: ArrowLayout) -> tuple[jax.Array, jax.Array]:

@@ -57,8 +57,12 @@ def arrow_hessian_solve(m: mjx.Model, d: mjx.Data, active: jax.Array, grad: jax.
     block columns (nr * nefc * nb multiply-adds a call). A pyramidal contact's rows share one
     block, so they are summed first (`arrow.row_groups`: `rows` in `constraint_rows`' order) and
     the scatter into the blocks adds one term a contact instead of one a row (a quarter of the
-    atomic adds at condim 3). `schur_solve` (SimConfig.schur_solve): the Schur system by
-    `cho_factor` / `cho_solve`, or by `cholesky_kernel.spd_solve`'s one fused kernel."""
+    atomic adds at condim 3). Where no two groups can touch one block (`arrow.blocks_exclusive`:
+    the package's floors) B is never formed: the Schur complement is a product over the groups'
+    columns, and B's products with vectors are gathers and a scatter of one scalar a group
+    (docs/design.md, "The complement in the row groups' space"). `schur_solve`
+    (SimConfig.schur_solve): the Schur system by `cho_factor` / `cho_solve`, or by
+    `cholesky_kernel.spd_solve`'s one fused kernel."""
     r, b = arrow.robot_dof, arrow.block_dof
     weight = d._impl.efc_D * active
     weighted_t = rows.jac_robot_t * weight  # (nr, nefc): D J's robot columns, dof-major
@@ -67,21 +71,31 @@ def arrow_hessian_solve(m: mjx.Model, d: mjx.Data, active: jax.Array, grad: jax.
     groups = row_groups(d, rows.value.shape[0])
     group_block = groups.first(rows.block)
 
-    def block_sum(x):  # (nefc,) -> (nb,): each row's term added into its block, a group at once
-        return jax.ops.segment_sum(groups.sum(x), group_block, b.size)
+    def block_sum(x):  # (ngroups,) -> (nb,): each group's term added into its block
+        return jax.ops.segment_sum(x, group_block, b.size)
 
-    coupling = jax.vmap(block_sum)(weighted_t * rows.value)  # (nr, nb): B
-    c = m_bb + block_sum(weight * rows.value**2)  # (nb,) the block diagonal
-    coupling_over_c = coupling / c
-    schur = a - coupling_over_c @ coupling.T
-    schur = 0.5 * (schur + schur.T)  # as MJX: symmetrise before Cholesky
+    # (nr, ngroups): each group's column of B, its rows summed (zero for a group that touches no
+    # block: its rows' block entries are 0)
+    coupling_groups = groups.sum(weighted_t * rows.value)
+    c = m_bb + block_sum(groups.sum(weight * rows.value**2))  # (nb,) the block diagonal
     g_r, g_b = grad[r], grad[b]
-    rhs = g_r - coupling_over_c @ g_b
+    if arrow.blocks_exclusive:
+        # B = U P (U: the groups' columns, P: (ngroups, nb) each group's block), and no two groups
+        # that touch a block share one, so B diag(1/c) B^T = U diag(1/c[group_block]) U^T:
+        # formed in the groups' space, with gathers, no (nr, nb) B and no scatter of its columns
+        schur = a - (coupling_groups / c[group_block]) @ coupling_groups.T
+        rhs = g_r - coupling_groups @ (g_b / c)[group_block]
+    else:
+        coupling = jax.vmap(block_sum)(coupling_groups)  # (nr, nb): B
+        coupling_over_c = coupling / c
+        schur = a - coupling_over_c @ coupling.T
+        rhs = g_r - coupling_over_c @ g_b
+    schur = 0.5 * (schur + schur.T)  # as MJX: symmetrise before Cholesky
     if schur_solve == "fused":
         x_r = spd_solve(schur, rhs)
     else:
         x_r = jax.scipy.linalg.cho_solve(jax.scipy.linalg.cho_factor(schur), rhs)
-    x_b = (g_b - coupling.T @ x_r) / c
+    x_b = (g_b - block_sum(x_r @ coupling_groups)) / c  # B^T x_r = P^T (U^T x_r)
     return arrow.assemble(x_r, x_b)
 
 
