@@ -39,6 +39,7 @@ import jax.numpy as jnp
 import numpy as np
 from mujoco import mjx
 
+from snake_mjx.solver.static_rows import set_rows
 from snake_mjx.config import GRAVITY, FloorConfig, RobotConfig
 from snake_mjx.physics.model import PARK_HEIGHT, Layout
 
@@ -223,8 +224,8 @@ class Pool:
 
         block_pos = jnp.where(active[..., None], new_pts, new_pts.at[..., 2].set(PARK_HEIGHT))
         d = d.replace(
-            qpos=d.qpos.at[lay.block_qpos.ravel()].set(q_new.ravel()),
-            qvel=d.qvel.at[lay.block_dof.ravel()].set(v_new.ravel()),
+            qpos=set_rows(d.qpos, lay.block_qpos.ravel(), q_new),
+            qvel=set_rows(d.qvel, lay.block_dof.ravel(), v_new),
         )
         state = PoolState(
             anchor=anchor,
@@ -241,4 +242,4 @@ class Pool:
     def place(self, mx: mjx.Model, state: PoolState) -> mjx.Model:
         """The model with every block body at its slot's cell (or parked)."""
         bodies = self.layout.block_body.ravel()
-        return mx.replace(body_pos=mx.body_pos.at[bodies].set(state.block_pos.reshape(-1, 3)))
+        return mx.replace(body_pos=set_rows(mx.body_pos, bodies, state.block_pos))

@@ -19,6 +19,7 @@ import numpy as np
 from mujoco import mjx
 
 from snake_mjx.solver import arrow, newton
+from snake_mjx.solver.static_rows import set_rows
 from snake_mjx.config import ModelConfig
 from snake_mjx.physics.floor import FloorParams, Pool, PoolState, apply_floor_params, floor_params
 from snake_mjx.physics.model import Layout, build_model
@@ -174,7 +175,7 @@ class Simulator:
         """Advance one physics step with the servos driving towards `joint_target` (rad)."""
         d = state.data
         v_cmd = self.servo_velocity(d, joint_target)
-        d = d.replace(qvel=d.qvel.at[self.layout.servo_ref_dof].set(v_cmd))
+        d = d.replace(qvel=set_rows(d.qvel, self.layout.servo_ref_dof, v_cmd))
         pool = state.pool
         if self.pool is not None:
             d, pool = self.pool.update(d, pool)

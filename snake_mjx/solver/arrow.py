@@ -32,6 +32,7 @@ from mujoco.mjx._src import constraint as mjx_constraint
 from mujoco.mjx._src import support
 from mujoco.mjx._src.types import DisableBit
 
+from snake_mjx.solver.static_rows import place
 from snake_mjx.solver.treepass import TreePasses, tree_passes
 
 
@@ -53,9 +54,10 @@ class ArrowLayout(NamedTuple):
     blocks_exclusive: bool
 
     def assemble(self, robot_part: jax.Array, block_part: jax.Array) -> jax.Array:
-        """The (nv,) vector with these values at the robot and at the block dofs."""
+        """The (nv,) vector with these values at the robot and at the block dofs (one gather:
+        `static_rows.place`)."""
         n = self.robot_dof.size + self.block_dof.size
-        return jnp.zeros(n, robot_part.dtype).at[self.robot_dof].set(robot_part).at[self.block_dof].set(block_part)
+        return place(n, (self.robot_dof, robot_part), (self.block_dof, block_part))
 
 
 def arrow_layout(mj_model: mujoco.MjModel, block_dof: np.ndarray) -> ArrowLayout:
@@ -175,11 +177,15 @@ def groups_per_block(mj_model: mujoco.MjModel, block_dof: np.ndarray) -> np.ndar
 
 def mass_parts(m: mjx.Model, d: mjx.Data, arrow: ArrowLayout) -> tuple[jax.Array, jax.Array]:
     """(robot part of M as a dense nr x nr matrix, diagonal of M at the block dofs): all of M, which
-    has no block-robot and no block-block entries (`arrow_layout` checks)."""
+    has no block-robot and no block-block entries (`arrow_layout` checks). Both are gathers with
+    static indices from M's stored entries (each lower-triangle entry read at (i, j) and at (j, i),
+    a zero where M's pattern has none)."""
     M = d._impl.M if support.is_sparse(m) else d._impl.M.reshape(-1)
     nr = arrow.robot_dof.size
-    lower = jnp.zeros((nr, nr), M.dtype).at[arrow.rr_row, arrow.rr_col].set(M[arrow.rr_adr])
-    return lower + jnp.tril(lower, -1).T, M[arrow.block_diag_adr]
+    index = np.full((nr, nr), M.shape[0])  # past M's end: the zero appended below
+    index[arrow.rr_row, arrow.rr_col] = arrow.rr_adr
+    index[arrow.rr_col, arrow.rr_row] = arrow.rr_adr
+    return jnp.append(M, jnp.zeros((), M.dtype))[index], M[arrow.block_diag_adr]
 
 
 def solve_mass(m: mjx.Model, d: mjx.Data, arrow: ArrowLayout, x: jax.Array,

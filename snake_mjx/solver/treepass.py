@@ -28,6 +28,8 @@ import mujoco
 import numpy as np
 from mujoco.mjx._src import math as mjx_math
 
+from snake_mjx.solver.static_rows import place, set_rows
+
 
 class TreePasses(NamedTuple):
     """Static index arrays and 0/1 matrices (numpy) for the tree's passes (module doc)."""
@@ -52,7 +54,7 @@ class TreePasses(NamedTuple):
         for up in self.jumps:
             pos = pos[up] + jax.vmap(mjx_math.rotate)(pos, quat[up])
             quat = jax.vmap(mjx_math.quat_mul)(quat[up], quat)
-        return local_pos.at[self.tree_body].set(pos), local_quat.at[self.tree_body].set(quat)
+        return set_rows(local_pos, self.tree_body, pos), set_rows(local_quat, self.tree_body, quat)
 
     def subtree_sum(self, x: jax.Array) -> jax.Array:
         """(nbody, ...) -> the sum of x over each body's subtree (MJX's reverse `body_tree` of
@@ -60,8 +62,7 @@ class TreePasses(NamedTuple):
         flat = x.reshape(x.shape[0], -1)
         tree = jnp.asarray(self.subtree, x.dtype) @ flat[self.tree_body]
         tree = tree.at[0].add(flat[self.leaf_body].sum(0))
-        return jnp.zeros_like(flat).at[self.tree_body].set(tree).at[self.leaf_body].set(
-            flat[self.leaf_body]).reshape(x.shape)
+        return place(flat.shape[0], (self.tree_body, tree), (self.leaf_body, flat[self.leaf_body])).reshape(x.shape)
 
     def body_sum(self, per_dof: jax.Array) -> jax.Array:
         """(nv, 6) -> (nbody, 6): for each body the sum over the dofs that move it (MJX's forward
@@ -69,14 +70,13 @@ class TreePasses(NamedTuple):
         tree = jnp.asarray(self.body_dof, per_dof.dtype) @ per_dof[self.tree_dof]
         has_dof = self.leaf_dof >= 0
         leaf = jnp.where(has_dof[:, None], per_dof[np.maximum(self.leaf_dof, 0)], 0.0)
-        out = jnp.zeros((self.tree_body.size + self.leaf_body.size,) + per_dof.shape[1:], per_dof.dtype)
-        return out.at[self.tree_body].set(tree).at[self.leaf_body].set(leaf)
+        return place(self.tree_body.size + self.leaf_body.size, (self.tree_body, tree), (self.leaf_body, leaf))
 
     def before_dof(self, per_dof: jax.Array) -> jax.Array:
         """(nv, 6) -> (nv, 6): for each dof the sum over the dofs before it (`dof_before`; zero
         for a leaf's one dof)."""
         tree = jnp.asarray(self.dof_before, per_dof.dtype) @ per_dof[self.tree_dof]
-        return jnp.zeros_like(per_dof).at[self.tree_dof].set(tree)
+        return place(per_dof.shape[0], (self.tree_dof, tree))
 
 
 def tree_passes(mj_model: mujoco.MjModel) -> TreePasses:
