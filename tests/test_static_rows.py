@@ -1,5 +1,6 @@
-"""snake_mjx/solver/static_rows.py: rows written at static indices by one gather equal the
-scatters they replace, bit for bit, and bad indices are refused."""
+"""snake_mjx/solver/static_rows.py: rows written at static indices (as slices of the parts, or
+one gather where they run in many blocks) equal the scatters they replace, bit for bit, and bad
+indices are refused."""
 
 import jax
 import jax.numpy as jnp
@@ -30,6 +31,17 @@ def test_place_equals_zeros_then_scatters():
     assert np.all(np.asarray(got)[[3, 4]] == 0)
     full = place(5, (np.array([4, 0, 2]), a[:, 0]), (np.array([1, 3]), b[:, 0]))  # a partition: no zero row
     np.testing.assert_array_equal(full, jnp.zeros(5).at[np.array([4, 0, 2])].set(a[:, 0]).at[np.array([1, 3])].set(b[:, 0]))
+
+
+def test_many_runs_are_gathered_and_runs_may_cross_parts():
+    rng = np.random.default_rng(2)
+    base = jnp.asarray(rng.normal(size=(64, 3)), jnp.float32)
+    index = rng.permutation(64)[:40]  # scattered rows: more runs than MAX_RUNS, one gather
+    values = jnp.asarray(rng.normal(size=(40, 3)), jnp.float32)
+    np.testing.assert_array_equal(jax.jit(lambda b, v: set_rows(b, index, v))(base, values),
+                                  base.at[index].set(values))
+    a, b = jnp.arange(2.0), jnp.arange(3.0) + 10  # rows 0..4 read parts a then b: one run
+    np.testing.assert_array_equal(place(5, (np.arange(2), a), (np.arange(2, 5), b)), jnp.concatenate([a, b]))
 
 
 def test_bad_indices_are_refused():

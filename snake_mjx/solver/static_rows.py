@@ -1,4 +1,5 @@
-"""Rows written at static indices as one gather, where `x.at[index].set(values)` is a scatter.
+"""Rows written at static indices as slices of the parts, where `x.at[index].set(values)` is a
+scatter.
 
 Why: the step writes many arrays row by row at indices that the model fixes: a vector put
 together from its robot and block parts (`arrow.ArrowLayout.assemble`, several times a Newton
@@ -6,9 +7,14 @@ solve), the tree passes' results at the tree's and the leaves' bodies (`treepass
 slots' qpos and qvel and the servo references' qvel. Traced as `.at[].set`, each is a scatter;
 on the GPU XLA runs a scatter as a kernel of its own after a copy (or a fill) of the array it
 writes into, so a vector assembled from two parts costs a fill and two scatter kernels. With the
-indices known while tracing, every output row's source is known too: the same array is one gather
-with constant indices from the parts laid end to end, which XLA fuses into the kernel that
-produces or consumes it. Pure data movement: the results equal the scatters' bit for bit
+indices known while tracing, every output row's source is known too, and on the package's models
+the sources run in a few contiguous blocks (the robot's dofs are the last 20 of 574, the servo
+references the 14 before them): the same array is a concatenation of a few slices of the parts
+(and of zeros), which XLA fuses into the kernel that produces or consumes it, the batch axis
+left where it is. A permutation of many short runs is one gather with constant indices instead;
+under `vmap` on the GPU that gather reads the batch as its minor axis (an (nv, batch) layout),
+which in one H100 trace of the soft step at batch 256 made J^T f's assembly in the Newton
+solve's constraint update 0.273 ms a step (3 calls), against 0.073 ms for that stage scattered. Pure data movement either way: the results equal the scatters' bit for bit
 (tests/test_static_rows.py).
 """
 
@@ -51,19 +57,58 @@ def place(n: int, *parts: tuple) -> jax.Array:
         source[index] = offset + np.arange(index.size)
         rows.append(values)
         offset += index.size
-    if np.any(source < 0):  # rows no part names: one zero row to read them from
-        rows.append(jnp.zeros((1,) + rows[0].shape[1:], jnp.result_type(*rows)))
-        source[source < 0] = offset
-    return jnp.concatenate(rows, axis=0)[source]
+    return _from_sources(rows, source)
 
 
 def set_rows(base: jax.Array, index, values: jax.Array) -> jax.Array:
-    """`base.at[index].set(values)` for a static index of distinct rows, as one gather from
-    `base` and `values` laid end to end. `values` has len(index) rows of base's trailing shape
-    (or as many elements, reshaped)."""
+    """`base.at[index].set(values)` for a static index of distinct rows, from `base` and
+    `values` laid end to end (`_from_sources`). `values` has len(index) rows of base's trailing
+    shape (or as many elements, reshaped)."""
     n = base.shape[0]
     index = _static_index(index, n, "set_rows")
     values = jnp.asarray(values, base.dtype).reshape((index.size,) + base.shape[1:])
     source = np.arange(n)
     source[index] = n + np.arange(index.size)
-    return jnp.concatenate([base, values], axis=0)[source]
+    return _from_sources([base, values], source)
+
+
+# more contiguous runs than this and the rows are gathered (module doc)
+MAX_RUNS = 16
+
+
+def _runs(source: np.ndarray) -> list[tuple[int, int]]:
+    """`source` (row -> row of the parts laid end to end, -1 for a zero row) as maximal runs
+    (first source row or -1, length), each a slice of one array or a block of zeros."""
+    runs = []
+    for i, src in enumerate(source):
+        if runs:
+            first, length = runs[-1]
+            if (src < 0 and first < 0) or (src >= 0 and first >= 0 and src == first + length):
+                runs[-1] = (first, length + 1)
+                continue
+        runs.append((int(src) if src >= 0 else -1, 1))
+    return runs
+
+
+def _from_sources(parts: list[jax.Array], source: np.ndarray) -> jax.Array:
+    """The rows `source` names (-1: zeros) from `parts` laid end to end: a concatenation of
+    slices where they run in at most MAX_RUNS blocks, else one gather."""
+    dtype = jnp.result_type(*parts)
+    trailing = parts[0].shape[1:]
+    runs = _runs(source)
+    if len(runs) > MAX_RUNS:
+        stacked = jnp.concatenate([p.astype(dtype) for p in parts] + [jnp.zeros((1,) + trailing, dtype)], axis=0)
+        total = stacked.shape[0] - 1
+        return stacked[np.where(source < 0, total, source)]
+    starts = np.cumsum([0] + [p.shape[0] for p in parts])
+    pieces = []
+    for first, length in runs:
+        if first < 0:
+            pieces.append(jnp.zeros((length,) + trailing, dtype))
+            continue
+        k = int(np.searchsorted(starts, first, side="right") - 1)  # the part the run starts in
+        while length:  # a run may cross from one part into the next
+            take = min(length, int(starts[k + 1]) - first)
+            pieces.append(parts[k][first - starts[k]: first - starts[k] + take].astype(dtype))
+            first, length, k = first + take, length - take, k + 1
+    return pieces[0] if len(pieces) == 1 else jnp.concatenate(pieces, axis=0)
