@@ -54,8 +54,8 @@ class ArrowLayout(NamedTuple):
     blocks_exclusive: bool
 
     def assemble(self, robot_part: jax.Array, block_part: jax.Array) -> jax.Array:
-        """The (nv,) vector with these values at the robot and at the block dofs (one gather:
-        `static_rows.place`)."""
+        """The (nv,) vector with these values at the robot and at the block dofs
+        (`static_rows.place`: slices of the two parts, no scatter)."""
         n = self.robot_dof.size + self.block_dof.size
         return place(n, (self.robot_dof, robot_part), (self.block_dof, block_part))
 
@@ -160,11 +160,11 @@ def groups_per_block(mj_model: mujoco.MjModel, block_dof: np.ndarray) -> np.ndar
     joint_dof = mj_model.jnt_dofadr
     slide_hinge = np.isin(mj_model.jnt_type, (mujoco.mjtJoint.mjJNT_SLIDE, mujoco.mjtJoint.mjJNT_HINGE))
     np.add.at(count, joint_dof[slide_hinge & (mj_model.jnt_limited != 0)], 1)
-    for tendon in np.flatnonzero((mj_model.tendon_frictionloss > 0).astype(int) + (mj_model.tendon_limited != 0)):
-        rows = int(mj_model.tendon_frictionloss[tendon] > 0) + int(mj_model.tendon_limited[tendon] != 0)
+    tendon_rows = (mj_model.tendon_frictionloss > 0).astype(np.int64) + (mj_model.tendon_limited != 0)
+    for tendon in np.flatnonzero(tendon_rows):
         wraps = slice(mj_model.tendon_adr[tendon], mj_model.tendon_adr[tendon] + mj_model.tendon_num[tendon])
         joints = mj_model.wrap_objid[wraps][mj_model.wrap_type[wraps] == mujoco.mjtWrap.mjWRAP_JOINT]
-        np.add.at(count, joint_dof[joints], rows)
+        np.add.at(count, joint_dof[joints], tendon_rows[tendon])
     body_dof = np.full(mj_model.nbody, -1, np.int64)
     body_dof[mj_model.dof_bodyid[block_dof]] = block_dof
     for key, pairs in collision_driver._geom_groups(mj_model).items():

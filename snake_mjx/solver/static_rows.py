@@ -15,8 +15,8 @@ left where it is. A permutation of many short runs is one gather with constant i
 under `vmap` on the GPU that gather reads the batch as its minor axis (an (nv, batch) layout),
 which in one H100 trace of the soft step at batch 256 made J^T f's assembly in the Newton
 solve's constraint update 0.273 ms a step (3 calls), where an earlier trace of the scattering
-code had 0.073 ms for the whole stage (docs/performance.md). Pure data movement either way: the results equal the scatters' bit for bit
-(tests/test_static_rows.py).
+code had 0.073 ms for the whole stage (docs/performance.md). Pure data movement either way: the
+results equal the scatters' bit for bit (tests/test_static_rows.py).
 """
 
 from __future__ import annotations
