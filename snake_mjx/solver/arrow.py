@@ -32,7 +32,6 @@ from mujoco.mjx._src import constraint as mjx_constraint
 from mujoco.mjx._src import support
 from mujoco.mjx._src.types import DisableBit
 
-from snake_mjx.solver.static_rows import place
 from snake_mjx.solver.treepass import TreePasses, tree_passes
 
 
@@ -54,10 +53,14 @@ class ArrowLayout(NamedTuple):
     blocks_exclusive: bool
 
     def assemble(self, robot_part: jax.Array, block_part: jax.Array) -> jax.Array:
-        """The (nv,) vector with these values at the robot and at the block dofs
-        (`static_rows.place`: slices of the two parts, no scatter)."""
+        """The (nv,) vector with these values at the robot and at the block dofs.
+
+        Two scatters into zeros, not `static_rows.place`'s slices: on the soft floor the slices'
+        concatenation made the H100 step at batch 256 slower (3.05 against 2.80 ms, the other
+        static rows as slices in both; docs/performance.md), though it is the same data
+        movement."""
         n = self.robot_dof.size + self.block_dof.size
-        return place(n, (self.robot_dof, robot_part), (self.block_dof, block_part))
+        return jnp.zeros(n, robot_part.dtype).at[self.robot_dof].set(robot_part).at[self.block_dof].set(block_part)
 
 
 def arrow_layout(mj_model: mujoco.MjModel, block_dof: np.ndarray) -> ArrowLayout:

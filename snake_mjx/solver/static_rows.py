@@ -1,12 +1,10 @@
 """Rows written at static indices as slices of the parts, where `x.at[index].set(values)` is a
 scatter.
 
-Why: the step writes many arrays row by row at indices that the model fixes: a vector put
-together from its robot and block parts (`arrow.ArrowLayout.assemble`, several times a Newton
-solve), the tree passes' results at the tree's and the leaves' bodies (`treepass`), the block
-slots' qpos and qvel and the servo references' qvel. Traced as `.at[].set`, each is a scatter;
-on the GPU XLA runs a scatter as a kernel of its own after a copy (or a fill) of the array it
-writes into, so a vector assembled from two parts costs a fill and two scatter kernels. With the
+Why: the step writes many arrays row by row at indices that the model fixes: the tree passes'
+results at the tree's and the leaves' bodies (`treepass`), the block slots' qpos and qvel and the
+servo references' qvel. Traced as `.at[].set`, each is a scatter; on the GPU XLA runs a scatter
+as a kernel of its own after a copy (or a fill) of the array it writes into. With the
 indices known while tracing, every output row's source is known too, and on the package's models
 the sources run in a few contiguous blocks (the robot's dofs are the last 20 of 574, the servo
 references the 14 before them): the same array is a concatenation of a few slices of the parts
@@ -16,7 +14,9 @@ under `vmap` on the GPU that gather reads the batch as its minor axis (an (nv, b
 which in one H100 trace of the soft step at batch 256 made J^T f's assembly in the Newton
 solve's constraint update 0.273 ms a step (3 calls), where an earlier trace of the scattering
 code had 0.073 ms for the whole stage (docs/performance.md). Pure data movement either way: the
-results equal the scatters' bit for bit (tests/test_static_rows.py).
+results equal the scatters' bit for bit (tests/test_static_rows.py). Which form is faster is
+measured per call site, not assumed: the Newton solve's robot-and-block vectors
+(`arrow.ArrowLayout.assemble`) stay scatters, since as slices they made the soft step slower.
 """
 
 from __future__ import annotations
