@@ -178,17 +178,18 @@ DT8_CMDBUF = [Run("h100_2026-12-21_soft_rollouts256_T30_dt8ms_cap256_cmdbuf_1.js
 # The GPU table: what the package does today on each workload measured (files of docs/bench/).
 # Runs of one command in one row; every row's settings are in its command. All of one call
 # (experiments/device/run.sh under --gate), beside the fair pools of SAME_CALL_POOLS.
-STEPS = "h100_2026-12-22_soft_step_b256_1024_4096_dofmajor.json"
-SOFT_ROLLOUTS = Run("h100_2026-12-22_soft_rollouts256_T30_dofmajor.json", "mjx-rollout", "soft")
-HARD = "h100_2026-12-22_hard_rollouts256_T30_steps_dofmajor.json"
+STEPS = "h100_2026-12-22_soft_step_b256_1024_4096_static_slices.json"
+STEPS_SLOTS48 = "h100_2026-12-22_soft_step_b256_static_slices_slots48.json"
+SOFT_ROLLOUTS = Run("h100_2026-12-22_soft_rollouts256_T30_static_slices.json", "mjx-rollout", "soft")
+SOFT_ROLLOUTS_SLOTS48 = Run("h100_2026-12-22_soft_rollouts256_T30_static_slices_slots48.json", "mjx-rollout", "soft")
+HARD = "h100_2026-12-22_hard_rollouts256_T30_steps_static_slices.json"
 HARD_ROLLOUTS = Run(HARD, "mjx-rollout", "hard")
 GPU_ROWS = (
     ("soft floor, one batched step, batch 256", [Run(STEPS, "mjx", "soft", batch=256)]),
     ("soft floor, one batched step, batch 1024", [Run(STEPS, "mjx", "soft", batch=1024)]),
     ("soft floor, one batched step, batch 4096", [Run(STEPS, "mjx", "soft", batch=4096)]),
     ("soft floor, 256 rollouts of T = 30 s", [SOFT_ROLLOUTS]),
-    ("soft floor, 256 rollouts of T = 30 s, 48 block slots a link",
-     [Run("h100_2026-12-22_soft_rollouts256_T30_dofmajor_slots48.json", "mjx-rollout", "soft")]),
+    ("soft floor, 256 rollouts of T = 30 s, 48 block slots a link", [SOFT_ROLLOUTS_SLOTS48]),
     ("hard floor, one batched step, batch 256", [Run(HARD, "mjx", "hard", batch=256, solver="Newton")]),
     ("hard floor, one batched step, batch 1024", [Run(HARD, "mjx", "hard", batch=1024, solver="Newton")]),
     ("hard floor, 256 rollouts of T = 30 s", [HARD_ROLLOUTS]),
@@ -196,8 +197,8 @@ GPU_ROWS = (
 
 # The plain-MuJoCo pool (bench's C rows): one process per core of the GPU machine's host.
 CPU_ROWS = (
-    ("soft floor as a full static field of blocks", "h100_2026-12-22_soft_cpu_pool_near_robot_samecall.json", "soft"),
-    ("hard floor, the same MJCF", "h100_2026-12-22_hard_cpu_pool_same_mjcf_samecall.json", "hard"),
+    ("soft floor as a full static field of blocks", "h100_2026-12-22_soft_cpu_pool_near_robot_static_slices.json", "soft"),
+    ("hard floor, the same MJCF", "h100_2026-12-22_hard_cpu_pool_same_mjcf_static_slices.json", "hard"),
 )
 
 # What one lever buys, each side measured in one call on one card: (lever, without, with).
@@ -245,14 +246,15 @@ LEVER_ROWS = (
      [Run(f"cpu_2026-12-22_soft_step_b4_uncapped_{i}.json", "mjx", "soft") for i in (1, 2)],
      [Run(f"cpu_2026-12-22_soft_step_b4_cap384_{i}.json", "mjx", "soft") for i in (1, 2)]),
     ("48 block slots a link (`slots_per_link`) instead of 36; 256 soft rollouts of T = 30 s",
-     [SOFT_ROLLOUTS],
-     [Run("h100_2026-12-22_soft_rollouts256_T30_dofmajor_slots48.json", "mjx-rollout", "soft")]),
+     [SOFT_ROLLOUTS], [SOFT_ROLLOUTS_SLOTS48]),
+    ("48 block slots a link instead of 36; soft step, batch 256",
+     [Run(STEPS, "mjx", "soft", batch=256)], [Run(STEPS_SLOTS48, "mjx", "soft", batch=256)]),
     ("Newton 2 iterations / line search 3 instead of 4 / 6; soft step, batch 256",
      [Run("h200_2026-12-16_soft_step_b256_cap256.json", "mjx", "soft", xla_flags="")],
      [Run("h200_2026-12-16_soft_step_b256_cap256_newton2_ls3.json", "mjx", "soft", xla_flags="")]),
 )
 
-TRACE = Run("h100_2026-12-22_soft_trace_b256_dofmajor.json", "mjx-trace", "soft")
+TRACE = Run("h100_2026-12-22_soft_trace_b256_static_slices.json", "mjx-trace", "soft")
 
 
 def measure(run: Run) -> tuple[float, str]:
@@ -309,8 +311,9 @@ def cpu_md() -> str:
 # against the package's Newton 4) and its whole T = 30 s rollouts.
 # (file, which call): the pools of the GPU rows' call first, then a pool of every setting that
 # ran in another call on another machine of the same kind.
-FAIR_POOL_FILES = (("h100_2026-12-22_soft_cpu_pool_near_robot_samecall.json", "the GPU rows' call"),
-                   ("h100_2026-12-22_hard_cpu_pool_same_mjcf_samecall.json", "the GPU rows' call"),
+FAIR_POOL_FILES = (("h100_2026-12-22_soft_cpu_pool_near_robot_static_slices.json", "the GPU rows' call"),
+                   ("h100_2026-12-22_hard_cpu_pool_same_mjcf_static_slices.json", "the GPU rows' call"),
+                   ("h100_2026-12-22_soft_cpu_pool_near_robot_static_slices_slots48.json", "the GPU rows' call"),
                    ("h100_2026-12-22_soft_cpu_pool_near_robot.json", "another call"),
                    ("h100_2026-12-22_hard_cpu_pool_same_mjcf.json", "another call"))
 
@@ -328,13 +331,17 @@ def fair_pool_md() -> str:
             c = checks[(r["solver"], r["iterations"])]
             verdict = "passes" if c["passes"] else "**fails**"
             fair = " (the fair baseline)" if r.get("fair_baseline") else ""
+            slots = r.get("slots_per_link") or 0  # 0: the hard floor, which has no block slots
+            if slots and slots != 36:
+                fair += f", {slots} block slots a link"
+            slots_flag = f" --slots-per-link {slots}" if slots and slots != 36 else ""
             host = f"CPU, {r['processes']} processes ({info['cpus']}-core {Run.card(info)} host)"
             lines.append(f"| {r['floor']} | {r['solver']} {r['iterations']}{fair} | {host} | {info['date']} | {call} | "
                          f"{c['com_deviation_over_path']:.3f}, {c['min_tactile_corr']:.3f}: {verdict} | "
                          f"{r['rollouts_per_s']:.3f} | {r['s_per_rollout']:.1f} | {r['env_steps_per_s']:,.0f} | "
                          f"{100 * r['mujoco_share']:.0f}% | `python -m snake_mjx.bench --floors {r['floor']} --no-mjx "
                          f"--processes {r['processes']} --rollouts 1 --duration {r['duration']:g} --batches '' "
-                         f"--c-pool {settings}` |")
+                         f"--c-pool {settings}{slots_flag}` |")
     return "\n".join(lines) + "\n\nFiles (docs/bench/): " + ", ".join(f"`{f}`" for f, _ in FAIR_POOL_FILES) + ".\n"
 
 
@@ -355,6 +362,46 @@ def versus_md() -> str:
                      f"{pool['rollouts_per_s']:.3f} ({pool['solver']} {pool['iterations']}, {pool['processes']}) | "
                      f"{gpu.row['rollouts_per_s'] / pool['rollouts_per_s']:.1f}x |")
     return "\n".join(lines) + "\n"
+
+
+# Revisions of the package side by side on one card (experiments/bench_revisions.sh): per call,
+# docs/bench/ab/<call>/<row>_<revision>_<k>.json. (revision, what its code is), in the table's
+# order, each a commit (its changes to the step since the row above) or a commit with one group
+# of static-rows sites put back to `.at[].set` (experiments/static_rows_variants.py); a revision
+# a call did not run shows "-".
+AB_CALLS = ("h100_2026-12-22_call1", "h100_2026-12-22_call2")
+AB_ROWS = (("hard_step_b1024", "hard step, Newton, batch 1024"), ("soft_step_b256", "soft step, Newton, batch 256"))
+AB_REVISIONS = (
+    ("0994c08", "the robot's Jacobian columns dof-major"),
+    ("b6af8f4", "+ a contact's rows summed before their scatter into the block coupling"),
+    ("bc2395d", "+ one walk over the contacts' spans (5445705); the Schur complement in the row groups' space"),
+    ("f329a1e", "+ rows at static indices as one gather"),
+    ("bcf21c8", "+ those rows as slices of the parts"),
+    ("bcf21c8_treepass_scatter", "bcf21c8, the tree passes' rows scattered"),
+    ("bcf21c8_floor_scatter", "bcf21c8, the block slots' qpos, qvel and body_pos scattered"),
+    ("bcf21c8_servo_scatter", "bcf21c8, the servo references' qvel scattered"),
+    ("bcf21c8_mass_scatter", "bcf21c8, M's robot part scattered into its lower triangle"),
+    ("bcf21c8_assemble_scatter", "bcf21c8, the solve's robot-and-block vectors scattered (the package today)"),
+)
+
+
+def ab_md() -> str:
+    head = " | ".join(f"{what}, call {call.split('call')[-1]}" for _, what in AB_ROWS for call in AB_CALLS)
+    lines = [f"| revision | code | {head} |", "| --- | --- |" + " ---: |" * (len(AB_ROWS) * len(AB_CALLS))]
+    files = set()
+    for rev, what in AB_REVISIONS:
+        cells = []
+        for row, _ in AB_ROWS:
+            for call in AB_CALLS:
+                found = sorted((BENCH / "ab" / call).glob(f"{row}_{rev}_[0-9].json"))
+                runs = [json.loads(f.read_text())["results"][0] for f in found]
+                files.update(f"ab/{call}/{f.name}" for f in found)
+                cells.append(", ".join(f"{r['step_latency_ms']:.2f}" for r in runs) + " ms" if runs else "-")
+        lines.append(f"| {rev} | {what} | " + " | ".join(cells) + " |")
+    devices = {json.loads((BENCH / f).read_text())["info"]["device"] for f in files}
+    if len(devices) != 1:
+        raise SystemExit(f"error: the A/B files ran on {sorted(devices)}, not one kind of card")
+    return "\n".join(lines) + f"\n\n{len(files)} files under docs/bench/ab/ ({', '.join(AB_CALLS)}).\n"
 
 
 def levers_md() -> str:
@@ -480,7 +527,7 @@ def cap_md() -> str:
 
 
 def blocks() -> dict[str, str]:
-    return {"gpu": gpu_md(), "cpu": cpu_md(), "cpu_fair": fair_pool_md(), "versus": versus_md(), "trace": trace_md(), "levers": levers_md(),
+    return {"gpu": gpu_md(), "cpu": cpu_md(), "cpu_fair": fair_pool_md(), "versus": versus_md(), "trace": trace_md(), "ab": ab_md(), "levers": levers_md(),
             "fidelity": fidelity_md(), "gait": gait_md(), "cap": cap_md()}
 
 

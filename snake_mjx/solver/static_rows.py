@@ -13,8 +13,10 @@ left where it is. A permutation of many short runs is one gather with constant i
 under `vmap` on the GPU that gather reads the batch as its minor axis (an (nv, batch) layout),
 which in one H100 trace of the soft step at batch 256 made J^T f's assembly in the Newton
 solve's constraint update 0.273 ms a step (3 calls), where an earlier trace of the scattering
-code had 0.073 ms for the whole stage (docs/performance.md). Pure data movement either way: the
-results equal the scatters' bit for bit (tests/test_static_rows.py). Which form is faster is
+code had 0.073 ms for the whole stage (that trace:
+docs/bench/h100_2026-12-22_soft_trace_b256_static_gather.json; docs/performance.md's A/B table).
+Pure data movement either way: the results equal the scatters' bit for bit
+(tests/test_static_rows.py). Which form is faster is
 measured per call site, not assumed: the Newton solve's robot-and-block vectors
 (`arrow.ArrowLayout.assemble`) stay scatters, since as slices they made the soft step slower.
 """
