@@ -369,8 +369,10 @@ def versus_md() -> str:
 # order, each a commit (its changes to the step since the row above) or a commit with one group
 # of static-rows sites put back to `.at[].set` (experiments/static_rows_variants.py); a revision
 # a call did not run shows "-".
-AB_CALLS = ("h100_2026-12-22_call1", "h100_2026-12-22_call2")
-AB_ROWS = (("hard_step_b1024", "hard step, Newton, batch 1024"), ("soft_step_b256", "soft step, Newton, batch 256"))
+AB_CALLS = ("h100_2026-12-22_call1", "h100_2026-12-22_call2", "h100_2026-12-22_call3")
+# (file prefix, what the row is, the calls that ran it)
+AB_ROWS = (("hard_step_b1024", "hard step, Newton, batch 1024", AB_CALLS[:2]),
+           ("soft_step_b256", "soft step, Newton, batch 256", AB_CALLS))
 AB_REVISIONS = (
     ("0994c08", "the robot's Jacobian columns dof-major"),
     ("b6af8f4", "+ a contact's rows summed before their scatter into the block coupling"),
@@ -381,22 +383,27 @@ AB_REVISIONS = (
     ("bcf21c8_floor_scatter", "bcf21c8, the block slots' qpos, qvel and body_pos scattered"),
     ("bcf21c8_servo_scatter", "bcf21c8, the servo references' qvel scattered"),
     ("bcf21c8_mass_scatter", "bcf21c8, M's robot part scattered into its lower triangle"),
-    ("bcf21c8_assemble_scatter", "bcf21c8, the solve's robot-and-block vectors scattered (the package today)"),
+    ("bcf21c8_assemble_scatter", "bcf21c8, the solve's robot-and-block vectors scattered (97c588d's step)"),
+    ("4b8f9b6", "the tables' code (97c588d's step)"),
+    ("4b8f9b6_gram_splitk8", "4b8f9b6, the direction's two 20 x 20 products split in 8 parts"),
+    ("4b8f9b6_gram_splitk16", "4b8f9b6, the same in 16 parts"),
+    ("4b8f9b6_gram_mulreduce", "4b8f9b6, those products as a multiply and a sum"),
+    ("4b8f9b6_xla_triton_gemm_any", "4b8f9b6 under `--xla_gpu_triton_gemm_any=true`"),
 )
 
 
 def ab_md() -> str:
-    head = " | ".join(f"{what}, call {call.split('call')[-1]}" for _, what in AB_ROWS for call in AB_CALLS)
-    lines = [f"| revision | code | {head} |", "| --- | --- |" + " ---: |" * (len(AB_ROWS) * len(AB_CALLS))]
+    columns = [(row, what, call) for row, what, calls in AB_ROWS for call in calls]
+    head = " | ".join(f"{what}, call {call.split('call')[-1]}" for _, what, call in columns)
+    lines = [f"| revision | code | {head} |", "| --- | --- |" + " ---: |" * len(columns)]
     files = set()
     for rev, what in AB_REVISIONS:
         cells = []
-        for row, _ in AB_ROWS:
-            for call in AB_CALLS:
-                found = sorted((BENCH / "ab" / call).glob(f"{row}_{rev}_[0-9].json"))
-                runs = [json.loads(f.read_text())["results"][0] for f in found]
-                files.update(f"ab/{call}/{f.name}" for f in found)
-                cells.append(", ".join(f"{r['step_latency_ms']:.2f}" for r in runs) + " ms" if runs else "-")
+        for row, _, call in columns:
+            found = sorted((BENCH / "ab" / call).glob(f"{row}_{rev}_[0-9].json"))
+            runs = [json.loads(f.read_text())["results"][0] for f in found]
+            files.update(f"ab/{call}/{f.name}" for f in found)
+            cells.append(", ".join(f"{r['step_latency_ms']:.2f}" for r in runs) + " ms" if runs else "-")
         lines.append(f"| {rev} | {what} | " + " | ".join(cells) + " |")
     devices = {json.loads((BENCH / f).read_text())["info"]["device"] for f in files}
     if len(devices) != 1:
