@@ -11,8 +11,7 @@
 # time one at a time under a file lock. Last, SEARCH_GENERATIONS (default 2; 0 skips it)
 # generations of the default soft search. On two H100 machines the pools and the bench rows took
 # 6.4 and 7.3 minutes; the two generations add about 2.5 (SEARCH_GENERATIONS=0 skips them). Every
-# JSON and log goes to
-# OUT_DIR, and OUT_DIR.tgz packs them (one file to copy off a machine).
+# JSON and log goes to OUT_DIR, and OUT_DIR.tgz packs them (one file to copy off a machine).
 set -uo pipefail
 out=${1:?usage: bench_defaults.sh OUT_DIR [GATE_WAIT_S]}; wait_s=${2:-170}
 mkdir -p "$out"
