@@ -400,8 +400,13 @@ def ab_md() -> str:
     for rev, what in AB_REVISIONS:
         cells = []
         for row, _, call in columns:
-            found = sorted((BENCH / "ab" / call).glob(f"{row}_{rev}_[0-9].json"))
+            found = sorted(f for f in (BENCH / "ab" / call).glob(f"{row}_{rev}_*.json")
+                           if re.fullmatch(rf"{re.escape(row)}_{re.escape(rev)}_\d+\.json", f.name))
             runs = [json.loads(f.read_text())["results"][0] for f in found]
+            floor, batch = row.split("_step_b")
+            for f, r in zip(found, runs):  # a file filed under the wrong row is an error, not a cell
+                if (r["engine"], r["floor"], r["batch"]) != ("mjx", floor, int(batch)):
+                    raise SystemExit(f"error: {f} holds a {r['floor']} batch {r['batch']} row, not {row}")
             files.update(f"ab/{call}/{f.name}" for f in found)
             cells.append(", ".join(f"{r['step_latency_ms']:.2f}" for r in runs) + " ms" if runs else "-")
         lines.append(f"| {rev} | {what} | " + " | ".join(cells) + " |")

@@ -226,8 +226,8 @@ class SimConfig:
     # iteration (newton.arrow_hessian_solve): "cholesky" is jax.scipy's cho_factor and cho_solve
     # (on the GPU a batched library Cholesky and two triangular solves); "fused" is one Pallas
     # kernel doing all three (solver/cholesky_kernel.py; off the GPU Pallas's interpreter,
-    # slower); "fused_complement" forms the complement in that kernel too, where XLA hands its two
-    # 20 x 20 products to cuBLAS (not yet timed on a GPU, so not "auto"'s choice). The same
+    # slower); "fused_complement" forms the complement in that kernel too, instead of XLA's two
+    # cuBLAS GEMMs before it (not yet timed on a GPU, so not "auto"'s choice). The same
     # factorisation either way, so the same iterates to float round-off. "auto":
     # fused on the GPU (H100: a dt 8 ms soft generation of 256 in 10.1-10.3 s against cholesky's
     # 10.2-10.3, and 9.7 s against 10.4 with XLA's while-loop command buffers,

@@ -55,10 +55,11 @@ class ArrowLayout(NamedTuple):
     def assemble(self, robot_part: jax.Array, block_part: jax.Array) -> jax.Array:
         """The (nv,) vector with these values at the robot and at the block dofs.
 
-        Two scatters into zeros, not `static_rows.place`'s slices: on the soft floor the slices'
-        concatenation made the H100 step at batch 256 slower (3.05 against 2.80 ms, the other
-        static rows as slices in both; docs/performance.md), though it is the same data
-        movement."""
+        Two scatters into zeros, not `static_rows.place`'s slices: in one H100 call the slices'
+        concatenation made the soft step at batch 256 slower (3.04-3.08 against 2.80-2.81 ms,
+        the other static rows as slices in both), with the hard step at batch 1024 within the
+        call's spread (1.29-1.30 ms as slices, 1.32-1.43 scattered; docs/performance.md's A/B
+        table), though it is the same data movement."""
         n = self.robot_dof.size + self.block_dof.size
         return jnp.zeros(n, robot_part.dtype).at[self.robot_dof].set(robot_part).at[self.block_dof].set(block_part)
 

@@ -1,6 +1,7 @@
 """A small SPD solve, x = S^-1 y, as one fused kernel (Pallas): the Cholesky factorisation and
 both triangular solves of the arrow Newton direction's Schur complement (20 x 20) in a single
-program per batch member.
+program per batch member (`spd_solve`); and the same with the complement formed in that
+program from its parts (`complement_solve`).
 
 Why: `jax.scipy.linalg.cho_factor` / `cho_solve` run as separate library calls on the GPU (a
 batched Cholesky and two batched triangular solves, with the copies and checks around them),
@@ -102,9 +103,9 @@ def _complement_kernel(n: int, j_chunks: int, u_chunks: int):
     CHUNK), inv_c (u_chunks * CHUNK,), y (p,); out x (p,)."""
     contract_columns = (((1,), (1,)), ((), ()))  # x @ y.T
 
-    def product(x, y):  # full float32 (Triton's IEEE dot, not TF32)
+    def product(x, y):  # full precision (Triton's IEEE dot, not TF32)
         return jax.lax.dot_general(x, y, contract_columns, precision=jax.lax.Precision.HIGHEST,
-                                   preferred_element_type=jnp.float32)
+                                   preferred_element_type=x.dtype)
 
     def kernel(a0_ref, jac_ref, weight_ref, coupling_ref, inv_c_ref, y_ref, x_ref):
         s = a0_ref[...]
@@ -135,7 +136,8 @@ def complement_solve(a0: jax.Array, jac_t: jax.Array, weight: jax.Array, couplin
     one program per batch member in (p, CHUNK) tiles and the factorisation follows in the same
     program. Shapes: a0 (n, n), jac_t (n, K), weight (K,), coupling (n, G), inv_c (G,), y (n,).
     The same arithmetic as forming S and calling `spd_solve`, another summation order: float32
-    round-off. `interpret` defaults to True off the GPU (Pallas's interpreter)."""
+    round-off. Computes in the inputs' floating type (float32 at least). `interpret` defaults to
+    True off the GPU (Pallas's interpreter)."""
     n = a0.shape[-1]
     k, g = jac_t.shape[-1], coupling.shape[-1]
     if (a0.shape != (n, n) or jac_t.shape != (n, k) or weight.shape != (k,) or coupling.shape != (n, g)
@@ -147,7 +149,7 @@ def complement_solve(a0: jax.Array, jac_t: jax.Array, weight: jax.Array, couplin
         interpret = jax.default_backend() != "gpu"
     p = _padded_size(n)
     j_chunks, u_chunks = max(1, -(-k // CHUNK)), max(1, -(-g // CHUNK))
-    dtype = jnp.float32
+    dtype = jnp.promote_types(jnp.result_type(a0, jac_t, weight, coupling, inv_c, y), jnp.float32)
 
     def pad(x, rows, cols):
         x = x.astype(dtype)

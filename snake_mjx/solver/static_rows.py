@@ -2,23 +2,23 @@
 scatter.
 
 Why: the step writes many arrays row by row at indices that the model fixes: the tree passes'
-results at the tree's and the leaves' bodies (`treepass`), the block slots' qpos and qvel and the
-servo references' qvel. Traced as `.at[].set`, each is a scatter; on the GPU XLA runs a scatter
-as a kernel of its own after a copy (or a fill) of the array it writes into. With the
-indices known while tracing, every output row's source is known too, and on the package's models
-the sources run in a few contiguous blocks (the robot's dofs are the last 20 of 574, the servo
-references the 14 before them): the same array is a concatenation of a few slices of the parts
-(and of zeros), which XLA fuses into the kernel that produces or consumes it, the batch axis
-left where it is. A permutation of many short runs is one gather with constant indices instead;
-under `vmap` on the GPU that gather reads the batch as its minor axis (an (nv, batch) layout),
-which in one H100 trace of the soft step at batch 256 made J^T f's assembly in the Newton
-solve's constraint update 0.273 ms a step (3 calls), where an earlier trace of the scattering
-code had 0.073 ms for the whole stage (that trace:
-docs/bench/h100_2026-12-22_soft_trace_b256_static_gather.json; docs/performance.md's A/B table).
-Pure data movement either way: the results equal the scatters' bit for bit
-(tests/test_static_rows.py). Which form is faster is
-measured per call site, not assumed: the Newton solve's robot-and-block vectors
-(`arrow.ArrowLayout.assemble`) stay scatters, since as slices they made the soft step slower.
+results at the tree's and the leaves' bodies (`treepass`), the block slots' qpos and qvel and
+their bodies' body_pos (`physics.floor.Pool`), and the servo references' qvel. Traced as
+`.at[].set`, each is a scatter; on the GPU XLA runs a scatter as a kernel of its own after a
+copy (or a fill) of the array it writes into. With the indices known while tracing, every output
+row's source is known too, and on the package's models the sources run in a few contiguous
+blocks (the robot's dofs are the last 20 of 574, the servo references the 14 before them): the
+same array is a concatenation of a few slices of the parts (and of zeros), which XLA fuses into
+the kernel that produces or consumes it, the batch axis left where it is. A permutation of many
+short runs is one gather with constant indices instead; under `vmap` on the GPU that gather
+reads the batch as its minor axis (an (nv, batch) layout), which in one H100 trace of the soft
+step at batch 256 made J^T f's assembly in the Newton solve's constraint update 0.273 ms a step
+(3 calls), where an earlier trace of the scattering code had 0.073 ms for the whole stage
+(docs/bench/h100_2026-12-22_soft_trace_b256_static_gather.json and _dofmajor.json). Pure data
+movement either way: the results equal the scatters' bit for bit (tests/test_static_rows.py).
+Which form is faster is measured per call site, not assumed (docs/performance.md's A/B table):
+the Newton solve's robot-and-block vectors (`arrow.ArrowLayout.assemble`) are scatters again,
+since as slices they made the soft step slower.
 """
 
 from __future__ import annotations
