@@ -107,16 +107,16 @@ def _complement_kernel(n: int, j_chunks: int, u_chunks: int):
         return jax.lax.dot_general(x, y, contract_columns, precision=jax.lax.Precision.HIGHEST,
                                    preferred_element_type=x.dtype)
 
+    def add_weighted_gram(s, x_ref, w_ref, chunks, sign):  # s + sign * X diag(w) X^T, a chunk at a time
+        for i in range(chunks):
+            cols = pl.ds(i * CHUNK, CHUNK)
+            x = x_ref[:, cols]
+            s = s + sign * product(x * w_ref[cols][None, :], x)
+        return s
+
     def kernel(a0_ref, jac_ref, weight_ref, coupling_ref, inv_c_ref, y_ref, x_ref):
-        s = a0_ref[...]
-        for i in range(j_chunks):  # + J's robot columns^T diag(D * active) J's robot columns
-            cols = pl.ds(i * CHUNK, CHUNK)
-            jac = jac_ref[:, cols]
-            s = s + product(jac * weight_ref[cols][None, :], jac)
-        for i in range(u_chunks):  # - U diag(1/c) U^T
-            cols = pl.ds(i * CHUNK, CHUNK)
-            coupling = coupling_ref[:, cols]
-            s = s - product(coupling * inv_c_ref[cols][None, :], coupling)
+        s = add_weighted_gram(a0_ref[...], jac_ref, weight_ref, j_chunks, 1.0)  # + J_r^T diag(D active) J_r
+        s = add_weighted_gram(s, coupling_ref, inv_c_ref, u_chunks, -1.0)  # - U diag(1/c) U^T
         x_ref[...] = _factor_solve(0.5 * (s + s.T), y_ref[...], n)  # symmetrised, as MJX
 
     return kernel
