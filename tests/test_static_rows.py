@@ -1,5 +1,5 @@
 """snake_mjx/solver/static_rows.py: rows written at static indices (as slices of the parts, or
-one gather where they run in many blocks) equal the scatters they replace, bit for bit, and bad
+the scatter itself where they run in many blocks) equal the scatters they replace, bit for bit, and bad
 indices are refused."""
 
 import jax
@@ -33,13 +33,18 @@ def test_place_equals_zeros_then_scatters():
     np.testing.assert_array_equal(full, jnp.zeros(5).at[np.array([4, 0, 2])].set(a[:, 0]).at[np.array([1, 3])].set(b[:, 0]))
 
 
-def test_many_runs_are_gathered_and_runs_may_cross_parts():
+def test_many_runs_are_scattered_and_runs_may_cross_parts():
     rng = np.random.default_rng(2)
     base = jnp.asarray(rng.normal(size=(64, 3)), jnp.float32)
-    index = rng.permutation(64)[:40]  # scattered rows: more runs than MAX_RUNS, one gather
+    index = rng.permutation(64)[:40]  # scattered rows: more runs than MAX_RUNS, the scatter
     values = jnp.asarray(rng.normal(size=(40, 3)), jnp.float32)
     np.testing.assert_array_equal(jax.jit(lambda b, v: set_rows(b, index, v))(base, values),
                                   base.at[index].set(values))
+    program = str(jax.make_jaxpr(lambda b, v: set_rows(b, index, v))(base, values))
+    assert "scatter" in program and "gather" not in program
+    parts = (index[:20], values[:20]), (index[20:], values[20:])
+    np.testing.assert_array_equal(place(64, *parts), jnp.zeros((64, 3)).at[index[:20]].set(values[:20])
+                                  .at[index[20:]].set(values[20:]))
     a, b = jnp.arange(2.0), jnp.arange(3.0) + 10  # rows 0..4 read parts a then b: one run
     np.testing.assert_array_equal(place(5, (np.arange(2), a), (np.arange(2, 5), b)), jnp.concatenate([a, b]))
 

@@ -10,7 +10,7 @@ row's source is known too, and on the package's models the sources run in a few 
 blocks (the robot's dofs are the last 20 of 574, the servo references the 14 before them): the
 same array is a concatenation of a few slices of the parts (and of zeros), which XLA fuses into
 the kernel that produces or consumes it, the batch axis left where it is. A permutation of many
-short runs is one gather with constant indices instead; under `vmap` on the GPU that gather
+short runs stays the scatter: as one gather with constant indices, under `vmap` on the GPU it
 reads the batch as its minor axis (an (nv, batch) layout), which in one H100 trace of the soft
 step at batch 256 made J^T f's assembly in the Newton solve's constraint update 0.273 ms a step
 (3 calls), where an earlier trace of the scattering code had 0.073 ms for the whole stage
@@ -49,7 +49,7 @@ def place(n: int, *parts: tuple) -> jax.Array:
     if not parts:
         raise ValueError("place needs at least one (index, values) part")
     source = np.full(n, -1, np.int64)
-    rows, offset = [], 0
+    named, offset = [], 0
     for index, values in parts:
         index = _static_index(index, n, "place")
         if np.any(source[index] >= 0):
@@ -58,9 +58,16 @@ def place(n: int, *parts: tuple) -> jax.Array:
         if values.shape[0] != index.size:
             raise ValueError(f"place: {index.size} indices for {values.shape[0]} rows of values")
         source[index] = offset + np.arange(index.size)
-        rows.append(values)
+        named.append((index, values))
         offset += index.size
-    return _from_sources(rows, source)
+
+    def scatter():
+        out = jnp.zeros((n,) + named[0][1].shape[1:], jnp.result_type(*(v for _, v in named)))
+        for index, values in named:
+            out = out.at[index].set(values)
+        return out
+
+    return _from_sources([v for _, v in named], source, scatter)
 
 
 def set_rows(base: jax.Array, index, values: jax.Array) -> jax.Array:
@@ -72,10 +79,10 @@ def set_rows(base: jax.Array, index, values: jax.Array) -> jax.Array:
     values = jnp.asarray(values, base.dtype).reshape((index.size,) + base.shape[1:])
     source = np.arange(n)
     source[index] = n + np.arange(index.size)
-    return _from_sources([base, values], source)
+    return _from_sources([base, values], source, lambda: base.at[index].set(values))
 
 
-# more contiguous runs than this and the rows are gathered (module doc)
+# more contiguous runs than this and the rows are scattered (module doc)
 MAX_RUNS = 16
 
 
@@ -93,16 +100,15 @@ def _runs(source: np.ndarray) -> list[tuple[int, int]]:
     return runs
 
 
-def _from_sources(parts: list[jax.Array], source: np.ndarray) -> jax.Array:
+def _from_sources(parts: list[jax.Array], source: np.ndarray, scatter) -> jax.Array:
     """The rows `source` names (-1: zeros) from `parts` laid end to end: a concatenation of
-    slices where they run in at most MAX_RUNS blocks, else one gather."""
-    dtype = jnp.result_type(*parts)
-    trailing = parts[0].shape[1:]
+    slices where they run in at most MAX_RUNS blocks, else `scatter()` (the caller's
+    `.at[].set`, not a gather: module doc)."""
     runs = _runs(source)
     if len(runs) > MAX_RUNS:
-        stacked = jnp.concatenate([p.astype(dtype) for p in parts] + [jnp.zeros((1,) + trailing, dtype)], axis=0)
-        total = stacked.shape[0] - 1
-        return stacked[np.where(source < 0, total, source)]
+        return scatter()
+    dtype = jnp.result_type(*parts)
+    trailing = parts[0].shape[1:]
     starts = np.cumsum([0] + [p.shape[0] for p in parts])
     pieces = []
     for first, length in runs:
