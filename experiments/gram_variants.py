@@ -17,10 +17,9 @@ them for 4b8f9b6; none was faster.
 
 from __future__ import annotations
 
-import shutil
-import subprocess
 import sys
-from pathlib import Path
+
+from static_rows_variants import archive  # this folder's: both scripts run as `python experiments/...`
 
 ROBOT_BLOCK = "    a = m_rr + weighted_t @ rows.jac_robot_t.T  # (nr, nr)\n"
 CORRECTION = "        schur = a - (coupling_groups / c[group_block]) @ coupling_groups.T\n"
@@ -40,14 +39,6 @@ GRAMS = {"gram_splitk8": SPLIT_K.format(chunks=8), "gram_splitk16": SPLIT_K.form
          "gram_mulreduce": MUL_REDUCE}
 XLA_FLAG = ('import os as _os\n_os.environ["XLA_FLAGS"] = (_os.environ.get("XLA_FLAGS", "")'
             ' + " --xla_gpu_triton_gemm_any=true").strip()\n')
-
-
-def archive(rev: str, name: str) -> Path:
-    root = Path("revisions") / f"{rev}_{name}"
-    shutil.rmtree(root, ignore_errors=True)
-    root.mkdir(parents=True)
-    subprocess.run(f"git archive {rev} snake_mjx | tar -x -C {root}", shell=True, check=True)
-    return root
 
 
 def main(rev: str) -> None:

@@ -70,12 +70,19 @@ def patch_mass_parts(text: str) -> str:
     return text[:start] + MASS_SCATTER + text[end:]
 
 
+def archive(rev: str, name: str) -> Path:
+    """revisions/REV_NAME holding REV's package (`git archive`, as bench_revisions.sh prepare),
+    emptied first."""
+    root = Path("revisions") / f"{rev}_{name}"
+    shutil.rmtree(root, ignore_errors=True)
+    root.mkdir(parents=True)
+    subprocess.run(f"git archive {rev} snake_mjx | tar -x -C {root}", shell=True, check=True)
+    return root
+
+
 def main(rev: str) -> None:
     for name, sites in VARIANTS.items():
-        root = Path("revisions") / f"{rev}_{name}_scatter"
-        shutil.rmtree(root, ignore_errors=True)
-        root.mkdir(parents=True)
-        subprocess.run(f"git archive {rev} snake_mjx | tar -x -C {root}", shell=True, check=True)
+        root = archive(rev, f"{name}_scatter")
         rows = root / "snake_mjx/solver/static_rows.py"
         rows.write_text(patch_static_rows(rows.read_text(), sites))
         if name == "mass":
