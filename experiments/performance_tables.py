@@ -369,7 +369,8 @@ def versus_md() -> str:
 # order, each a commit (its changes to the step since the row above) or a commit with one group
 # of static-rows sites put back to `.at[].set` (experiments/static_rows_variants.py); a revision
 # a call did not run shows "-".
-AB_CALLS = ("h100_2026-12-22_call1", "h100_2026-12-22_call2", "h100_2026-12-22_call3")
+AB_CALLS = ("h100_2026-12-22_call1", "h100_2026-12-22_call2", "h100_2026-12-22_call3",
+            "h100_2026-12-22_call4")
 # (file prefix, what the row is, the calls that ran it)
 AB_ROWS = (("hard_step_b1024", "hard step, Newton, batch 1024", AB_CALLS[:2]),
            ("soft_step_b256", "soft step, Newton, batch 256", AB_CALLS))
@@ -389,6 +390,8 @@ AB_REVISIONS = (
     ("4b8f9b6_gram_splitk16", "4b8f9b6, the same in 16 parts"),
     ("4b8f9b6_gram_mulreduce", "4b8f9b6, those products as a multiply and a sum"),
     ("4b8f9b6_xla_triton_gemm_any", "4b8f9b6 under `--xla_gpu_triton_gemm_any=true`"),
+    ("d315b08", "the Schur complement's two products by cuBLAS, then the fused solve (schur_solve \"fused\")"),
+    ("d315b08_fused_complement", "d315b08, the complement formed in the fused solve's kernel (\"fused_complement\", since removed)"),
 )
 
 

@@ -1,7 +1,6 @@
 """cholesky_kernel.spd_solve (the Schur complement's fused Cholesky solve, SimConfig.schur_solve
-"fused") and complement_solve (the complement formed in that kernel too, "fused_complement")
-against float64 numpy, on the CPU through Pallas's interpreter; and their GPU lowering (Triton),
-which is traced on the CPU too: an operation Triton cannot take fails there."""
+"fused") against float64 numpy, on the CPU through Pallas's interpreter; and its GPU lowering
+(Triton), which is traced on the CPU too: an operation Triton cannot take fails there."""
 
 import re
 
@@ -10,7 +9,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from snake_mjx.solver.cholesky_kernel import CHUNK, complement_solve, spd_solve
+from snake_mjx.solver.cholesky_kernel import spd_solve
 
 
 def _spd(n: int, batch: int, condition: float, seed: int = 0):
@@ -55,63 +54,3 @@ def test_gpu_lowering_is_one_triton_kernel():
     text = fn.trace(*shapes).lower(lowering_platforms=("cuda",)).as_text()
     calls = re.findall(r"custom_call @([\w$.]+)", text)
     assert calls == ["__gpu$xla.gpu.triton"], calls
-
-
-def _complement_parts(n: int, k: int, g: int, batch: int, seed: int = 1):
-    """The complement's parts as the arrow solve has them: a0 SPD (M's robot part, condition
-    1e3), jac_t (n, k) with weights D * active (a third inactive), coupling (n, g) with 1 / c
-    small enough that S = a0 + J^T W J - U diag(1/c) U^T stays SPD (a Schur complement); and S
-    itself in float64."""
-    rng = np.random.default_rng(seed)
-    q, _ = np.linalg.qr(rng.standard_normal((batch, n, n)))
-    a0 = (q * np.logspace(0, 3, n)[None, None, :]) @ q.transpose(0, 2, 1)
-    a0 = 0.5 * (a0 + a0.transpose(0, 2, 1))
-    jac = rng.standard_normal((batch, n, k))
-    weight = rng.random((batch, k)) * (rng.random((batch, k)) > 0.3)
-    coupling = rng.standard_normal((batch, n, g))
-    a = a0 + np.einsum("bik,bk,bjk->bij", jac, weight, jac)
-    c = 2 * max(g, 1) * (coupling**2).sum(1) / np.linalg.eigvalsh(a)[:, :1]
-    s = a - np.einsum("bik,bk,bjk->bij", coupling, 1 / c, coupling)
-    parts = (a0, jac, weight, coupling, 1 / c, rng.standard_normal((batch, n)))
-    return tuple(x.astype(np.float32) for x in parts), s
-
-
-@pytest.mark.parametrize("n, k, g", [(20, 3 * CHUNK + 7, CHUNK + 12), (5, 9, 0)])
-def test_complement_solve_is_as_exact_as_forming_it(n, k, g):
-    """Under vmap, the complement formed in the kernel (several chunks of J's columns and of the
-    groups', the last one partial; or no groups at all) solves the system as exactly as forming S
-    in XLA and solving it with spd_solve: within the float32 bound against float64, and of the
-    same size (another summation order)."""
-    parts, s = _complement_parts(n, k, g, 4)
-    y = parts[-1]
-    ours = np.asarray(jax.jit(jax.vmap(complement_solve))(*parts), np.float64)
-    a0, jac, weight, coupling, inv_c, _ = (jnp.asarray(x) for x in parts)
-    formed = (a0 + jnp.einsum("bik,bk,bjk->bij", jac, weight, jac)
-              - jnp.einsum("bik,bk,bjk->bij", coupling, inv_c, coupling))
-    formed = 0.5 * (formed + formed.transpose(0, 2, 1))
-    theirs = np.asarray(jax.vmap(spd_solve)(formed, jnp.asarray(y)), np.float64)
-    exact = np.linalg.solve(s, y.astype(np.float64)[..., None])[..., 0]
-    scale = np.linalg.norm(exact, axis=1)
-    err_ours, err_theirs = (np.linalg.norm(x - exact, axis=1) for x in (ours, theirs))
-    bound = 10 * np.finfo(np.float32).eps * np.linalg.cond(s) * scale
-    assert np.all(err_ours <= bound) and np.all(err_theirs <= bound), (err_ours / scale, err_theirs / scale)
-    assert np.median(err_ours / err_theirs) <= 3.0, (err_ours, err_theirs)
-
-
-def test_complement_solve_refuses_mismatched_parts():
-    parts, _ = _complement_parts(6, 10, 4, 1)
-    one = [jnp.asarray(x[0]) for x in parts]
-    with pytest.raises(ValueError, match="complement_solve takes"):
-        complement_solve(one[0], one[1][:, :9], *one[2:])  # 9 columns of J, 10 weights
-
-
-def test_complement_gpu_lowering_is_one_triton_kernel():
-    """The batched complement solve at the soft floor's sizes (20 robot dofs, 1,564 rows, 412
-    groups) lowered for CUDA: one Triton custom call, no cuBLAS GEMM and no library solver."""
-    sizes = [(20, 20), (20, 1564), (1564,), (20, 412), (412,), (20,)]
-    shapes = [jax.ShapeDtypeStruct((256,) + size, jnp.float32) for size in sizes]
-    fn = jax.jit(jax.vmap(lambda *parts: complement_solve(*parts, interpret=False)))
-    text = fn.trace(*shapes).lower(lowering_platforms=("cuda",)).as_text()
-    calls = re.findall(r"custom_call @([\w$.]+)", text)
-    assert calls == ["__gpu$xla.gpu.triton"], calls
-    assert "stablehlo.dot_general" not in text  # no product formed outside the kernel

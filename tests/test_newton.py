@@ -78,11 +78,9 @@ def _directions(m, d, layout):
     hessian = support.full_m(m, d) + (jac.T * d._impl.efc_D * ctx.active) @ jac
     dense = jax.scipy.linalg.cho_solve(jax.scipy.linalg.cho_factor(hessian), grad)
     rows = arrow.split_rows(jac, layout)
-    ours = [newton.arrow_hessian_solve(m, d, ctx.active, grad, layout, rows, how)
-            for how in ("cholesky", "fused", "fused_complement")]
-    coupled = [newton.arrow_hessian_solve(m, d, ctx.active, grad, layout._replace(blocks_exclusive=False), rows, how)
-               for how in ("cholesky", "fused_complement")]
-    return dense, ours + coupled, ctx.active.sum(), hessian, grad
+    ours = [newton.arrow_hessian_solve(m, d, ctx.active, grad, layout, rows, how) for how in ("cholesky", "fused")]
+    coupled = newton.arrow_hessian_solve(m, d, ctx.active, grad, layout._replace(blocks_exclusive=False), rows)
+    return dense, ours + [coupled], ctx.active.sum(), hessian, grad
 
 
 def test_applied_body_forces_as_mjx_accumulates_them(pressed):
@@ -130,18 +128,17 @@ def test_arrow_smooth_acceleration_as_accurate_as_mjx_solve_m(pressed):
 
 def test_arrow_direction_equals_dense_cholesky(pressed):
     """The arrow solve's direction against MJX's dense Cholesky of all nv dofs, with the Schur
-    complement solved by cho_solve and by cholesky_kernel's fused kernels (schur_solve "fused",
-    and "fused_complement", which forms the complement in the kernel too; Pallas's interpreter on
-    the CPU), and formed in the row groups' space (the floor's blocks are exclusive) and through
-    the block coupling B (what a model whose blocks are not gets): the same direction to float
-    round-off."""
+    complement solved by cho_solve and by cholesky_kernel's fused kernel (schur_solve "fused",
+    Pallas's interpreter on the CPU), and formed in the row groups' space (the floor's blocks are
+    exclusive) and through the block coupling B (what a model whose blocks are not gets): the same
+    direction to float round-off."""
     sim, m, d = pressed
     assert sim.arrow.blocks_exclusive
-    dense, others, n_active, hessian, grad = jax.jit(lambda m, d: _directions(m, d, sim.arrow))(m, d)
+    dense, (ours, fused, coupled), n_active, hessian, grad = jax.jit(lambda m, d: _directions(m, d, sim.arrow))(m, d)
     assert n_active > 100  # the robot presses many blocks: the block part of H is not trivial
-    dense, ours, *others = (np.asarray(x) for x in (dense, *others))
-    for other in others:  # fused, fused_complement; through B: cholesky, fused_complement
-        assert np.linalg.norm(other - ours) <= 1e-4 * np.linalg.norm(ours)
+    dense, ours, fused, coupled = np.asarray(dense), np.asarray(ours), np.asarray(fused), np.asarray(coupled)
+    assert np.linalg.norm(fused - ours) <= 1e-4 * np.linalg.norm(ours)
+    assert np.linalg.norm(coupled - ours) <= 1e-4 * np.linalg.norm(ours)
     assert np.all(np.isfinite(ours))
     assert np.linalg.norm(ours - dense) <= 1e-3 * np.linalg.norm(dense)
     # against the float64 solve of the same (float32) system, the arrow solve is no less exact

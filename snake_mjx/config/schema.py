@@ -171,8 +171,7 @@ class FloorConfig:
 
 SOLVER_LOOPS = ("while", "unrolled_linesearch", "unrolled")  # SimConfig.solver_loop, newton.solve
 LINE_SEARCHES = ("zoom", "exact")  # SimConfig.line_search: MJX's zoom, or linesearch.exact_linesearch
-# SimConfig.schur_solve: cho_factor/cho_solve, cholesky_kernel.spd_solve, or cholesky_kernel.complement_solve
-SCHUR_SOLVES = ("cholesky", "fused", "fused_complement")
+SCHUR_SOLVES = ("cholesky", "fused")  # SimConfig.schur_solve: cho_factor/cho_solve, or cholesky_kernel
 # What SimConfig's "auto" solver_loop and line_search become on each JAX backend: the fastest
 # measured there, the same Newton iterates either way (tests/test_newton.py). On an H200 the soft
 # step at batch 256 took 4.23 ms with MJX's loops, 4.05 with the exact line search, 3.56 with it
@@ -226,9 +225,7 @@ class SimConfig:
     # iteration (newton.arrow_hessian_solve): "cholesky" is jax.scipy's cho_factor and cho_solve
     # (on the GPU a batched library Cholesky and two triangular solves); "fused" is one Pallas
     # kernel doing all three (solver/cholesky_kernel.py; off the GPU Pallas's interpreter,
-    # slower); "fused_complement" forms the complement in that kernel too, instead of XLA's two
-    # cuBLAS GEMMs before it (not yet timed on a GPU, so not "auto"'s choice). The same
-    # factorisation either way, so the same iterates to float round-off. "auto":
+    # slower). The same factorisation either way, so the same iterates to float round-off. "auto":
     # fused on the GPU (H100: a dt 8 ms soft generation of 256 in 10.1-10.3 s against cholesky's
     # 10.2-10.3, and 9.7 s against 10.4 with XLA's while-loop command buffers,
     # docs/performance.md), cholesky elsewhere (AUTO_SOLVE). Runs saved under schema version 3 or

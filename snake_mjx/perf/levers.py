@@ -16,7 +16,7 @@ LEVERS = (
     ("newton_hessian", "sim", str, "dense or arrow"),
     ("solver_loop", "sim", str, "while, unrolled_linesearch or unrolled"),
     ("line_search", "sim", str, "zoom or exact"),
-    ("schur_solve", "sim", str, "cholesky, fused (one Pallas kernel) or fused_complement (the complement formed in it too)"),
+    ("schur_solve", "sim", str, "cholesky or fused (one Pallas kernel)"),
     ("slots_per_link", "floor", int, "soft-floor block slots per link (soft floor only)"),
 )
 

@@ -43,7 +43,7 @@ from mujoco.mjx._src import solver as mjx_solver
 from mujoco.mjx._src.types import DisableBit
 
 from snake_mjx.solver.arrow import ArrowJacobian, ArrowLayout, RowBlocks, mass_parts, row_groups, solve_mass
-from snake_mjx.solver.cholesky_kernel import complement_solve, spd_solve
+from snake_mjx.solver.cholesky_kernel import spd_solve
 from snake_mjx.config import LINE_SEARCHES, SCHUR_SOLVES, SOLVER_LOOPS
 from snake_mjx.solver.linesearch import exact_linesearch
 from snake_mjx.solver.smooth import smooth_dynamics
@@ -61,13 +61,13 @@ def arrow_hessian_solve(m: mjx.Model, d: mjx.Data, active: jax.Array, grad: jax.
     the package's floors) B is never formed: the Schur complement is a product over the groups'
     columns, and B's products with vectors are gathers and a scatter of one scalar a group
     (docs/design.md, "The complement in the row groups' space"). `schur_solve`
-    (SimConfig.schur_solve): the Schur system by `cho_factor` / `cho_solve`, by
-    `cholesky_kernel.spd_solve`'s one fused kernel, or formed and solved in one kernel
-    (`cholesky_kernel.complement_solve`)."""
+    (SimConfig.schur_solve): the Schur system by `cho_factor` / `cho_solve`, or by
+    `cholesky_kernel.spd_solve`'s one fused kernel."""
     r, b = arrow.robot_dof, arrow.block_dof
     weight = d._impl.efc_D * active
     weighted_t = rows.jac_robot_t * weight  # (nr, nefc): D J's robot columns, dof-major
     m_rr, m_bb = mass_parts(m, d, arrow)
+    a = m_rr + weighted_t @ rows.jac_robot_t.T  # (nr, nr)
     groups = row_groups(d, rows.value.shape[0])
     group_block = groups.first(rows.block)
 
@@ -83,21 +83,18 @@ def arrow_hessian_solve(m: mjx.Model, d: mjx.Data, active: jax.Array, grad: jax.
         # B = U P (U: the groups' columns, P: (ngroups, nb) each group's block), and no two groups
         # that touch a block share one, so B diag(1/c) B^T = U diag(1/c[group_block]) U^T:
         # formed in the groups' space, with gathers, no (nr, nb) B and no scatter of its columns
-        coupling, c_coupling = coupling_groups, c[group_block]
+        schur = a - (coupling_groups / c[group_block]) @ coupling_groups.T
         rhs = g_r - coupling_groups @ (g_b / c)[group_block]
     else:
-        coupling, c_coupling = jax.vmap(block_sum)(coupling_groups), c  # (nr, nb): B
-        rhs = g_r - (coupling / c) @ g_b
-    if schur_solve == "fused_complement":  # S formed inside the kernel that solves it
-        x_r = complement_solve(m_rr, rows.jac_robot_t, weight, coupling, 1 / c_coupling, rhs)
+        coupling = jax.vmap(block_sum)(coupling_groups)  # (nr, nb): B
+        coupling_over_c = coupling / c
+        schur = a - coupling_over_c @ coupling.T
+        rhs = g_r - coupling_over_c @ g_b
+    schur = 0.5 * (schur + schur.T)  # as MJX: symmetrise before Cholesky
+    if schur_solve == "fused":
+        x_r = spd_solve(schur, rhs)
     else:
-        a = m_rr + weighted_t @ rows.jac_robot_t.T  # (nr, nr)
-        schur = a - (coupling / c_coupling) @ coupling.T
-        schur = 0.5 * (schur + schur.T)  # as MJX: symmetrise before Cholesky
-        if schur_solve == "fused":
-            x_r = spd_solve(schur, rhs)
-        else:
-            x_r = jax.scipy.linalg.cho_solve(jax.scipy.linalg.cho_factor(schur), rhs)
+        x_r = jax.scipy.linalg.cho_solve(jax.scipy.linalg.cho_factor(schur), rhs)
     x_b = (g_b - block_sum(x_r @ coupling_groups)) / c  # B^T x_r = P^T (U^T x_r)
     return arrow.assemble(x_r, x_b)
 
@@ -160,8 +157,8 @@ def solve(m: mjx.Model, d: mjx.Data, arrow: ArrowLayout, rows: RowBlocks,
     line search's zoom steps, "unrolled" also the Newton iterations, as straight-line masked
     copies (`_masked_loop`): the same iterates, a loop-free program. `line_search`
     (SimConfig.line_search): "zoom" is MJX's, "exact" `linesearch.exact_linesearch` (loop-free
-    whatever `loop` says). `schur_solve` (SimConfig.schur_solve): "cholesky", "fused" or
-    "fused_complement" (`arrow_hessian_solve`)."""
+    whatever `loop` says). `schur_solve` (SimConfig.schur_solve): "cholesky" or "fused"
+    (`arrow_hessian_solve`)."""
     if loop not in SOLVER_LOOPS:
         raise ValueError(f"loop must be one of {SOLVER_LOOPS}, got {loop!r}")
     if line_search not in LINE_SEARCHES:
