@@ -1,14 +1,18 @@
-"""The exact line search's breakpoints and minimiser (snake_mjx/solver/linesearch.py) against a
-float64 bisection of the same piecewise-linear derivative, on random rows of every kind the soft
-floor's solve has: equalities, friction-loss (Huber) rows, contacts and limits. The search on a
-real solver state against MJX's zoom is in tests/test_newton.py."""
+"""The exact line search's breakpoints and minimiser (snake_mjx/solver/linesearch.py), and the
+same search as one kernel (snake_mjx/solver/linesearch_kernel.py, Pallas's interpreter here; its
+GPU lowering traced on the CPU too), against a float64 bisection of the same piecewise-linear
+derivative, on random rows of every kind the soft floor's solve has: equalities, friction-loss
+(Huber) rows, contacts and limits. The search on a real solver state against MJX's zoom is in
+tests/test_newton.py."""
+
+import re
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from snake_mjx.solver import linesearch
+from snake_mjx.solver import linesearch, linesearch_kernel
 
 
 def _rows(seed: int, ne: int = 3, nf: int = 14, nc: int = 200):
@@ -37,7 +41,7 @@ def _derivative(a, rows, gauss, ne, nf, huber):
     fr = (np.arange(x.size) >= ne) & ~side & (f > 0) & huber
     rf = f / efc_D
     row = np.where(fr & (x <= -rf), -f * jv, np.where(fr & (x >= rf), f * jv, row))
-    return gauss[0] + 2.0 * gauss[1] * a + row.sum()
+    return float(gauss[0]) + 2.0 * float(gauss[1]) * a + row.sum()  # float64 (float32 gauss: NEP 50)
 
 
 def _bisect(rows, gauss, ne, nf, huber):
@@ -85,3 +89,66 @@ def test_minimiser_beyond_every_breakpoint_and_at_zero(exact_alpha):
     # not a descent direction (f'(0) > 0): no step
     gauss = (np.float32(10.0), np.float32(1.0))
     assert float(exact_alpha(*rows, jnp.array(gauss), ne, nf, False)) == 0.0
+
+
+@pytest.fixture(scope="module")
+def fused_step():
+    """linesearch_kernel.exact_step under vmap (the kernel's grid), rows batched, jitted once."""
+    def fn(jaref, jv, efc_D, frictionloss, gauss, ne, nf, huber):
+        return jax.vmap(lambda *r: linesearch_kernel.exact_step(*r, ne, nf, huber))(jaref, jv, efc_D, frictionloss, gauss)
+    return jax.jit(fn, static_argnums=(5, 6, 7))
+
+
+@pytest.mark.parametrize("huber", [True, False])
+def test_fused_step_is_the_zero_of_the_piecewise_derivative(fused_step, huber):
+    """A batch of 4 random members in one call (the grid): each member's step is its own line's
+    minimum, to float32 round-off (the Newton step after the bisection takes out its last ulp),
+    closer than the sorted search's closed form needs to be (rel 1e-4 above)."""
+    ne, nf = 3, 14
+    members = [_rows(seed, ne, nf) for seed in range(4)]
+    rows = [np.stack([m[0][i] for m in members]) for i in range(4)]
+    # the Gauss term as MJX's line search forms it: (cost, slope, curvature) at a = 0
+    gauss = np.float32([[1.0, g[0], g[1]] for _, g in members])
+    got = np.asarray(fused_step(*rows, gauss, ne, nf, huber))
+    want = [_bisect(r, g, ne, nf, huber) for r, g in members]
+    np.testing.assert_allclose(got, want, rtol=2e-6)
+
+
+def test_fused_step_past_every_breakpoint_at_zero_and_in_float64(fused_step):
+    """The Gauss term alone pulling past every breakpoint; no descent direction (no step, as
+    `exact_linesearch` gives); and the kernel in float64 (its 63-halving bisection)."""
+    jaref = np.float32([[-1.0, -2.0, 0.5]] * 2)  # two contacts pressing, one apart
+    jv = np.float32([[1.0, 4.0, 1.0]] * 2)  # p releases all three
+    rows = [jaref, jv, np.ones_like(jaref), np.zeros_like(jaref)]
+    gauss = np.float32([[0.0, -10.0, 1.0], [0.0, 10.0, 1.0]])  # f'(0) < 0; f'(0) > 0
+    far, none = np.asarray(fused_step(*rows, gauss, 0, 0, False))
+    want = _bisect([r[0] for r in rows], (gauss[0, 1], gauss[0, 2]), 0, 0, False)
+    assert want > 1.0 and far == pytest.approx(want, rel=1e-6)
+    assert none == 0.0
+    with jax.enable_x64(True):
+        members = [_rows(seed) for seed in range(2)]
+        rows64 = [jnp.asarray(np.stack([m[0][i] for m in members]), jnp.float64) for i in range(4)]
+        gauss64 = jnp.asarray([[0.0, g[0], g[1]] for _, g in members], jnp.float64)
+        got = jax.vmap(lambda *r: linesearch_kernel.exact_step(*r, 3, 14, True))(*rows64, gauss64)
+        assert got.dtype == jnp.float64
+        want = [_bisect(r, g, 3, 14, True) for r, g in members]
+        np.testing.assert_allclose(np.asarray(got), want, rtol=1e-12)
+
+
+def test_fused_step_refuses_bad_rows():
+    rows = [jnp.zeros(5)] * 4
+    with pytest.raises(ValueError, match="exact_step takes"):
+        linesearch_kernel.exact_step(*rows[:3], jnp.zeros(4), jnp.zeros(3), 0, 0, True)
+    with pytest.raises(ValueError, match="do not fit"):
+        linesearch_kernel.exact_step(*rows, jnp.zeros(3), 2, 4, True)
+
+
+def test_fused_step_gpu_lowering_is_one_triton_kernel():
+    """The batched step at the soft floor's rows (1,564: 14 friction-loss rows, the rest
+    contacts) lowered for CUDA: one Triton custom call, no sort."""
+    rows = [jax.ShapeDtypeStruct((256, 1564), jnp.float32)] * 4
+    gauss = jax.ShapeDtypeStruct((256, 3), jnp.float32)
+    fn = jax.jit(jax.vmap(lambda *r: linesearch_kernel.exact_step(*r[:4], r[4], 0, 14, True, interpret=False)))
+    text = fn.trace(*rows, gauss).lower(lowering_platforms=("cuda",)).as_text()
+    assert re.findall(r"custom_call @([\w$.]+)", text) == ["__gpu$xla.gpu.triton"]
+    assert "stablehlo.sort" not in text

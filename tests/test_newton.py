@@ -4,6 +4,7 @@
 
 import copy
 import dataclasses
+import functools
 import warnings
 
 import jax
@@ -393,7 +394,7 @@ def test_unrolled_solver_loops_give_the_same_solve(pressed):
 
 def test_exact_line_search_gives_the_zoom_s_solve(pressed):
     """`line_search = "exact"` (linesearch.exact_linesearch: the line's minimum from one sort of
-    the rows' breakpoints) against MJX's zoom, on one pressed state with the servo's friction-loss
+    the rows' breakpoints) and "exact_fused" (that search in one kernel) against MJX's zoom, on one pressed state with the servo's friction-loss
     rows and hundreds of contacts: the first line search's step and cost, and the whole solve's
     qacc and constraint forces (MJX's zoom stops within its tolerance of the same minimum)."""
     sim, m, d = pressed
@@ -404,14 +405,16 @@ def test_exact_line_search_gives_the_zoom_s_solve(pressed):
         ctx = newton._update_gradient(m, d, mjx_solver.Context.create(m, d, grad=False), sim.arrow, rows)
         ctx = ctx.replace(search=-ctx.Mgrad)
         steps = []
-        for search in (mjx_solver._linesearch, linesearch.exact_linesearch):
+        for search in (mjx_solver._linesearch, linesearch.exact_linesearch,
+                       functools.partial(linesearch.exact_linesearch, fused=True)):
             moved = mjx_solver._update_constraint(m, d, search(m, d, ctx))
             alpha = jnp.dot(moved.qacc - ctx.qacc, ctx.search) / jnp.dot(ctx.search, ctx.search)
             steps.append((alpha, moved.cost))
-        return ctx.cost, steps, [newton.solve(m, d, sim.arrow, rows, "while", ls) for ls in ("zoom", "exact")]
+        return ctx.cost, steps, [newton.solve(m, d, sim.arrow, rows, "while", ls)
+                                 for ls in ("zoom", "exact", "exact_fused")]
 
-    start_cost, ((alpha_zoom, cost_zoom), (alpha_exact, cost_exact)), (zoom, exact) = \
-        jax.jit(first_searches)(m, d, rows)
+    start_cost, ((alpha_zoom, cost_zoom), (alpha_exact, cost_exact), (alpha_fused, cost_fused)), \
+        (zoom, exact, fused) = jax.jit(first_searches)(m, d, rows)
     assert float(cost_zoom) < 0.9 * float(start_cost)  # the search moves: a real step
     assert float(alpha_exact) == pytest.approx(float(alpha_zoom), rel=1e-3)
     assert float(cost_exact) <= float(cost_zoom) + 1e-6 * abs(float(cost_zoom))
@@ -421,5 +424,11 @@ def test_exact_line_search_gives_the_zoom_s_solve(pressed):
     np.testing.assert_allclose(exact.qacc, zoom.qacc, atol=3e-5 * float(jnp.abs(zoom.qacc).max()))
     np.testing.assert_allclose(exact.qfrc_constraint, zoom.qfrc_constraint,
                                atol=1e-5 * float(jnp.abs(zoom.qfrc_constraint).max()))
+    # the same search in one kernel (Pallas's interpreter here): the same step and solve to round-off
+    assert float(alpha_fused) == pytest.approx(float(alpha_exact), rel=1e-5)
+    assert float(cost_fused) == pytest.approx(float(cost_exact), rel=1e-6)
+    np.testing.assert_allclose(fused.qacc, exact.qacc, atol=1e-5 * float(jnp.abs(exact.qacc).max()))
+    np.testing.assert_allclose(fused.qfrc_constraint, exact.qfrc_constraint,
+                               atol=1e-5 * float(jnp.abs(exact.qfrc_constraint).max()))
     with pytest.raises(ValueError, match="line_search"):
         newton.solve(m, d, sim.arrow, rows, "while", "bisect")

@@ -170,7 +170,8 @@ class FloorConfig:
 
 
 SOLVER_LOOPS = ("while", "unrolled_linesearch", "unrolled")  # SimConfig.solver_loop, newton.solve
-LINE_SEARCHES = ("zoom", "exact")  # SimConfig.line_search: MJX's zoom, or linesearch.exact_linesearch
+# SimConfig.line_search: MJX's zoom, linesearch.exact_linesearch, or that search in one kernel
+LINE_SEARCHES = ("zoom", "exact", "exact_fused")
 SCHUR_SOLVES = ("cholesky", "fused")  # SimConfig.schur_solve: cho_factor/cho_solve, or cholesky_kernel
 # What SimConfig's "auto" solver_loop and line_search become on each JAX backend: the fastest
 # measured there, the same Newton iterates either way (tests/test_newton.py). On an H200 the soft
@@ -217,9 +218,11 @@ class SimConfig:
     solver_loop: str = "auto"
     # The arrow solve's line search (newton.solve): "zoom" is MJX's (up to ls_iterations zoom steps
     # in a scan, 75% of the soft step's solver thunks on the CPU); "exact" finds the line's
-    # minimum in one sort of the rows' breakpoints, loop-free (solver/linesearch.py). "auto":
-    # exact on the GPU, zoom elsewhere (AUTO_SOLVE). Runs saved under schema version 2 or older
-    # ran "zoom".
+    # minimum in one sort of the rows' breakpoints, loop-free (solver/linesearch.py);
+    # "exact_fused" is that search in one Pallas kernel, a bisection of the derivative in place of
+    # the sort (solver/linesearch_kernel.py; off the GPU Pallas's interpreter, slower), the same
+    # step to round-off. "auto": exact on the GPU, zoom elsewhere (AUTO_SOLVE). Runs saved under
+    # schema version 2 or older ran "zoom".
     line_search: str = "auto"
     # How the arrow solve's 20 x 20 Schur complement (the robot's own dofs) is solved each Newton
     # iteration (newton.arrow_hessian_solve): "cholesky" is jax.scipy's cho_factor and cho_solve

@@ -15,7 +15,7 @@ LEVERS = (
     ("timestep", "sim", float, "physics step in s"),
     ("newton_hessian", "sim", str, "dense or arrow"),
     ("solver_loop", "sim", str, "while, unrolled_linesearch or unrolled"),
-    ("line_search", "sim", str, "zoom or exact"),
+    ("line_search", "sim", str, "zoom, exact or exact_fused (the exact search in one Pallas kernel)"),
     ("schur_solve", "sim", str, "cholesky or fused (one Pallas kernel)"),
     ("slots_per_link", "floor", int, "soft-floor block slots per link (soft floor only)"),
 )

@@ -10,6 +10,7 @@ and many small independent blocks (the floor's sprung blocks, the servos' refere
 - `treepass`: kinematic tree passes as dense products over the chain;
 - `smooth`: the smooth dynamics (MJX's `smooth`/`passive`/`actuation` for the arrow layout);
 - `linesearch`: the exact line search along a Newton direction;
+- `linesearch_kernel`: the same search as one fused Pallas kernel (GPU; interpret mode on CPU);
 - `cholesky_kernel`: the fused Pallas Schur-complement solve (GPU; interpret mode on CPU);
 - `newton`: the Newton iterations that tie them together.
 """

@@ -29,7 +29,7 @@ from jax.experimental.pallas import triton as pltriton
 NUM_WARPS = 2  # one 64 x 64 float32 tile: 64 registers a thread at 64 threads
 
 
-def _padded_size(n: int) -> int:
+def padded_size(n: int) -> int:
     """The power of two (at least 16) that holds n: Triton's tile shapes are powers of two."""
     return max(16, 1 << (n - 1).bit_length())
 
@@ -77,7 +77,7 @@ def spd_solve(s: jax.Array, y: jax.Array, interpret: bool | None = None) -> jax.
         raise ValueError(f"spd_solve takes one (n, n) matrix and (n,) vector, got {s.shape}, {y.shape}")
     if interpret is None:
         interpret = jax.default_backend() != "gpu"
-    p = _padded_size(n)
+    p = padded_size(n)
     s_pad = jnp.zeros((p, p), s.dtype).at[:n, :n].set(s)
     y_pad = jnp.zeros((p,), y.dtype).at[:n].set(y)
     x = pl.pallas_call(_kernel(n), out_shape=jax.ShapeDtypeStruct((p,), y.dtype),

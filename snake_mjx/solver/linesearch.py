@@ -34,6 +34,8 @@ from mujoco.mjx._src import solver as mjx_solver
 from mujoco.mjx._src import support
 from mujoco.mjx._src.types import ConeType, DisableBit
 
+from snake_mjx.solver.linesearch_kernel import exact_step
+
 
 def _has_frictionloss(m: mjx.Model) -> bool:
     """Whether the friction rows are friction-loss (Huber) rows, as MJX's `_LSPoint` decides."""
@@ -105,10 +107,12 @@ def minimiser(slope0, curve0, at, d1, d2):
     return jnp.clip(a, start, at[k])
 
 
-def exact_linesearch(m: mjx.Model, d: mjx.Data, ctx: mjx_solver.Context) -> mjx_solver.Context:
+def exact_linesearch(m: mjx.Model, d: mjx.Data, ctx: mjx_solver.Context,
+                     fused: bool = False) -> mjx_solver.Context:
     """MJX's `_linesearch` contract (move qacc, Ma and Jaref along ctx.search to the line's
     minimum, where it lowers the cost) with the exact minimiser of the module doc, pyramidal
-    cones only."""
+    cones only. `fused` (SimConfig.line_search "exact_fused"): the minimiser, its Newton step
+    and the cost check in one kernel (`linesearch_kernel.exact_step`), the same step to round-off."""
     if m.opt.cone != ConeType.PYRAMIDAL:
         raise ValueError("exact_linesearch handles pyramidal cones only")
     impl = d._impl
@@ -116,6 +120,11 @@ def exact_linesearch(m: mjx.Model, d: mjx.Data, ctx: mjx_solver.Context) -> mjx_
     jv = impl.efc_J @ ctx.search
     quad_gauss = jnp.stack((ctx.gauss, jnp.dot(ctx.search, ctx.Ma) - jnp.dot(ctx.search, d.qfrc_smooth),
                             0.5 * jnp.dot(ctx.search, mv)))
+    if fused:
+        step = exact_step(ctx.Jaref, jv, impl.efc_D, impl.efc_frictionloss, quad_gauss, impl.ne, impl.nf,
+                          _has_frictionloss(m))
+        return ctx.replace(qacc=ctx.qacc + step * ctx.search, Ma=ctx.Ma + step * mv,
+                           Jaref=ctx.Jaref + step * jv)
     quad = (jnp.stack((0.5 * ctx.Jaref * ctx.Jaref, jv * ctx.Jaref, 0.5 * jv * jv)) * impl.efc_D).T
     zero = jnp.zeros(())
 

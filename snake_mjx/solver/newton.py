@@ -33,6 +33,7 @@ traced), which is why mujoco and mujoco-mjx are pinned (3.17.0); `step` mirrors 
 from __future__ import annotations
 
 import contextlib
+import functools
 
 import jax
 import jax.numpy as jnp
@@ -157,7 +158,7 @@ def solve(m: mjx.Model, d: mjx.Data, arrow: ArrowLayout, rows: RowBlocks,
     line search's zoom steps, "unrolled" also the Newton iterations, as straight-line masked
     copies (`_masked_loop`): the same iterates, a loop-free program. `line_search`
     (SimConfig.line_search): "zoom" is MJX's, "exact" `linesearch.exact_linesearch` (loop-free
-    whatever `loop` says). `schur_solve` (SimConfig.schur_solve): "cholesky" or "fused"
+    whatever `loop` says), "exact_fused" the same search in one kernel. `schur_solve` (SimConfig.schur_solve): "cholesky" or "fused"
     (`arrow_hessian_solve`)."""
     if loop not in SOLVER_LOOPS:
         raise ValueError(f"loop must be one of {SOLVER_LOOPS}, got {loop!r}")
@@ -165,7 +166,9 @@ def solve(m: mjx.Model, d: mjx.Data, arrow: ArrowLayout, rows: RowBlocks,
         raise ValueError(f"line_search must be one of {LINE_SEARCHES}, got {line_search!r}")
     if schur_solve not in SCHUR_SOLVES:
         raise ValueError(f"schur_solve must be one of {SCHUR_SOLVES}, got {schur_solve!r}")
-    linesearch = _scoped(_LINE_SEARCH, exact_linesearch if line_search == "exact" else mjx_solver._linesearch)
+    linesearch = _scoped(_LINE_SEARCH, {
+        "zoom": mjx_solver._linesearch, "exact": exact_linesearch,
+        "exact_fused": functools.partial(exact_linesearch, fused=True)}[line_search])
     update_constraint = _scoped(_CONSTRAINT_UPDATE, mjx_solver._update_constraint)
     update_gradient = _scoped(_DIRECTION, lambda m, d, ctx, arrow, rows: _update_gradient(
         m, d, ctx, arrow, rows, schur_solve))
