@@ -370,9 +370,9 @@ def versus_md() -> str:
 # of static-rows sites put back to `.at[].set` (experiments/static_rows_variants.py); a revision
 # a call did not run shows "-".
 AB_CALLS = ("h100_2026-12-22_call1", "h100_2026-12-22_call2", "h100_2026-12-22_call3",
-            "h100_2026-12-22_call4")
+            "h100_2026-12-22_call4", "h100_2026-12-22_call5")
 # (file prefix, what the row is, the calls that ran it)
-AB_ROWS = (("hard_step_b1024", "hard step, Newton, batch 1024", AB_CALLS[:2]),
+AB_ROWS = (("hard_step_b1024", "hard step, Newton, batch 1024", AB_CALLS[:2] + AB_CALLS[4:]),
            ("soft_step_b256", "soft step, Newton, batch 256", AB_CALLS))
 AB_REVISIONS = (
     ("0994c08", "the robot's Jacobian columns dof-major"),
@@ -392,6 +392,8 @@ AB_REVISIONS = (
     ("4b8f9b6_xla_triton_gemm_any", "4b8f9b6 under `--xla_gpu_triton_gemm_any=true`"),
     ("d315b08", "the Schur complement's two products by cuBLAS, then the fused solve (schur_solve \"fused\")"),
     ("d315b08_fused_complement", "d315b08, the complement formed in the fused solve's kernel (\"fused_complement\", since removed)"),
+    ("bd450ce", "the exact line search by a sort of the breakpoints (line_search \"exact\")"),
+    ("bd450ce_exact_fused", "bd450ce, that search in one kernel, a bisection in place of the sort (\"exact_fused\")"),
 )
 
 
@@ -405,11 +407,14 @@ def ab_md() -> str:
         for row, _, call in columns:
             found = sorted(f for f in (BENCH / "ab" / call).glob(f"{row}_{rev}_*.json")
                            if re.fullmatch(rf"{re.escape(row)}_{re.escape(rev)}_\d+\.json", f.name))
-            runs = [json.loads(f.read_text())["results"][0] for f in found]
             floor, batch = row.split("_step_b")
-            for f, r in zip(found, runs):  # a file filed under the wrong row is an error, not a cell
-                if (r["engine"], r["floor"], r["batch"]) != ("mjx", floor, int(batch)):
-                    raise SystemExit(f"error: {f} holds a {r['floor']} batch {r['batch']} row, not {row}")
+            runs = []
+            for f in found:  # the file's row at this floor and batch; a file without one is an error
+                rows = [r for r in json.loads(f.read_text())["results"]
+                        if (r["engine"], r["floor"], r["batch"]) == ("mjx", floor, int(batch))]
+                if len(rows) != 1:
+                    raise SystemExit(f"error: {f} holds {len(rows)} mjx {floor} batch {batch} rows, not one")
+                runs.append(rows[0])
             files.update(f"ab/{call}/{f.name}" for f in found)
             cells.append(", ".join(f"{r['step_latency_ms']:.2f}" for r in runs) + " ms" if runs else "-")
         lines.append(f"| {rev} | {what} | " + " | ".join(cells) + " |")

@@ -61,6 +61,14 @@ def add_config_arguments(p: argparse.ArgumentParser) -> None:
                    help="continue the search in --out from its latest checkpoint (error if none)")
 
 
+def _backend() -> str:
+    """The JAX backend that a resumed search runs on (its saved "auto" choices are pinned to what
+    they meant there: config.files.AUTO_BEFORE)."""
+    import jax
+
+    return jax.default_backend()
+
+
 def resolve(a: argparse.Namespace, out: Optional[Path] = None, check: bool = True) -> SearchConfig:
     """The configuration of a command line: defaults <- --config <- flags (later wins); with
     --resume the base is the config saved in `out` (default --out), and with `check` it must
@@ -69,7 +77,7 @@ def resolve(a: argparse.Namespace, out: Optional[Path] = None, check: bool = Tru
     saved_path = out / "config.toml"
     if a.resume and not saved_path.exists():
         raise ConfigError(f"--resume: {out} holds no search (no config.toml)")
-    cfg = load(saved_path) if a.resume else SearchConfig()
+    cfg = load(saved_path, backend=_backend()) if a.resume else SearchConfig()
     if a.config:
         cfg = load(a.config, cfg)
     floors = getattr(a, "floors", None)

@@ -330,14 +330,14 @@ def test_arrow_runs_only_where_it_applies():
 
 
 def test_auto_solver_choices_follow_the_backend(pressed):
-    """"auto" (the default) runs the unrolled loop, the exact line search and the fused Schur
-    solve on the GPU, where they were measured fastest, and MJX's own loops and jax.scipy's
+    """"auto" (the default) runs the unrolled loop, the exact line search in one kernel and the
+    fused Schur solve on the GPU, where they were measured fastest, and MJX's own loops and jax.scipy's
     Cholesky elsewhere; explicit choices stay; the Simulator holds the choices that run (the
     tests' CPU: MJX's)."""
     auto = SimConfig()
     assert (auto.solver_loop, auto.line_search, auto.schur_solve) == ("auto", "auto", "auto")
     gpu, cpu, tpu = (auto.resolved(b) for b in ("gpu", "cpu", "tpu"))
-    assert (gpu.solver_loop, gpu.line_search, gpu.schur_solve) == ("unrolled", "exact", "fused")
+    assert (gpu.solver_loop, gpu.line_search, gpu.schur_solve) == ("unrolled", "exact_fused", "fused")
     assert ((cpu.solver_loop, cpu.line_search, cpu.schur_solve) == ("while", "zoom", "cholesky")
             == (tpu.solver_loop, tpu.line_search, tpu.schur_solve))
     assert SimConfig(line_search="exact").resolved("cpu").line_search == "exact"

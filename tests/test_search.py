@@ -226,6 +226,30 @@ def test_saved_config_from_before_a_new_field_keeps_its_old_value(section, key, 
     assert getattr(getattr(loads(dumps(SearchConfig())), section), key) == new
 
 
+def test_saved_auto_resumes_with_what_it_meant_on_the_backend():
+    """A GPU run saved with line_search "auto" under schema 9 ran the sorted exact search (auto's
+    GPU choice then), so resumed on the GPU it keeps "exact"; on the CPU "auto" meant zoom then as
+    now, so it stays "auto"; a schema-10 file, a file read with no backend (nothing runs it) and a
+    hand-written config keep "auto"; an explicit choice is never touched."""
+    from snake_mjx.config.files import AUTO_BEFORE
+
+    assert AUTO_BEFORE[10] == {"gpu": {("sim", "line_search"): "exact"}}
+    saved = dumps(SearchConfig())
+    assert 'line_search = "auto"' in saved and "schema_version = 10" in saved
+    v9 = saved.replace("schema_version = 10", "schema_version = 9")
+    assert loads(v9, backend="gpu").sim.line_search == "exact"
+    assert loads(v9, backend="gpu").sim.resolved("gpu").line_search == "exact"
+    assert loads(v9, backend="cpu").sim.line_search == "auto"
+    assert loads(v9).sim.line_search == "auto"
+    assert loads(saved, backend="gpu").sim.line_search == "auto"
+    assert loads(saved, backend="gpu").sim.resolved("gpu").line_search == "exact_fused"
+    assert loads("[sim]\niterations = 4\n", backend="gpu").sim.line_search == "auto"
+    explicit = v9.replace('line_search = "auto"', 'line_search = "zoom"')
+    assert loads(explicit, backend="gpu").sim.line_search == "zoom"
+    # the other "auto" choices did not change their meaning: they stay "auto"
+    assert loads(v9, backend="gpu").sim.schur_solve == "auto"
+
+
 @pytest.mark.parametrize("path", sorted((Path(__file__).parents[1] / "experiments" / "configs").glob("*.toml")),
                          ids=lambda p: p.name)
 def test_every_experiment_config_loads(path):

@@ -23,7 +23,7 @@ RESOLVED_HEADER = "# snake_mjx search configuration (every value resolved)"
 # saved before it ran with, so that an older run resumes as it ran. A saved config.toml states
 # its version (`schema_version`); one without it is version 1. CHANGELOG.md says what each
 # version changed in the defaults.
-SCHEMA_VERSION = 9
+SCHEMA_VERSION = 10
 ADDED_IN = {
     2: {("sim", "newton_hessian"): "dense"},  # the default became "arrow" (solver/newton.py)
     3: {("sim", "solver_loop"): "while",  # the defaults became "auto" (config.AUTO_SOLVE)
@@ -36,6 +36,13 @@ ADDED_IN = {
     8: {("sim", "max_contact_points"): 0,  # the default became a cap of 384 (physics/sim.py),
         ("sim", "cap_overflow"): "scored"},  # and a run that reaches a cap counts as diverged
     9: {("floor", "slots_overflow"): "scored"},  # a run that loses a contact at the slots, too
+    10: {},  # "auto"'s line search on the GPU became "exact_fused" (AUTO_BEFORE)
+}
+# What "auto" meant, per backend, before the version that changed it: a saved run of an older
+# schema that says "auto" resumes with the choice it ran with on the backend that resumes it
+# (`loads(..., backend=...)`). A choice "auto" never made on that backend is not listed.
+AUTO_BEFORE = {
+    10: {"gpu": {("sim", "line_search"): "exact"}},
 }
 
 
@@ -114,7 +121,13 @@ def apply(cfg: SearchConfig, overrides: dict[str, dict[str, Any]]) -> SearchConf
         raise ConfigError(str(e)) from None
 
 
-def loads(text: str, base: SearchConfig = SearchConfig(), source: str = "config") -> SearchConfig:
+def loads(text: str, base: SearchConfig = SearchConfig(), source: str = "config",
+          backend: str | None = None) -> SearchConfig:
+    """The config of TOML `text` over `base`. A run's saved config (its resolved header) of an
+    older schema gets the keys it predates at the values it ran with (ADDED_IN) and, where
+    `backend` (the JAX backend that will run it) is given, its "auto" choices pinned to what they
+    meant there before a later version changed them (AUTO_BEFORE); a program that only reads the
+    config, and runs nothing, may leave `backend` out."""
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as e:
@@ -128,15 +141,20 @@ def loads(text: str, base: SearchConfig = SearchConfig(), source: str = "config"
             for (section, key), value in ADDED_IN[added].items():
                 if isinstance(data.get(section, {}), dict):
                     data.setdefault(section, {}).setdefault(key, value)
+            for (section, key), value in AUTO_BEFORE.get(added, {}).get(backend, {}).items():
+                table = data.get(section)
+                if isinstance(table, dict) and table.get(key) == "auto":
+                    table[key] = value
     return apply(base, data)
 
 
-def load(path: str | Path, base: SearchConfig = SearchConfig()) -> SearchConfig:
+def load(path: str | Path, base: SearchConfig = SearchConfig(), backend: str | None = None) -> SearchConfig:
+    """`loads` of the file at `path`."""
     try:
         text = Path(path).read_text()
     except FileNotFoundError:
         raise ConfigError(f"no such config file: {path}") from None
-    return loads(text, base, str(path))
+    return loads(text, base, str(path), backend)
 
 
 def parse_assignment(text: str) -> tuple[str, str, Any]:

@@ -178,7 +178,7 @@ SCHUR_SOLVES = ("cholesky", "fused")  # SimConfig.schur_solve: cho_factor/cho_so
 # step at batch 256 took 4.23 ms with MJX's loops, 4.05 with the exact line search, 3.56 with it
 # unrolled (docs/performance.md); on the CPU MJX's own are the faster. A backend not named keeps
 # MJX's own.
-AUTO_SOLVE = {"gpu": {"solver_loop": "unrolled", "line_search": "exact", "schur_solve": "fused"}}
+AUTO_SOLVE = {"gpu": {"solver_loop": "unrolled", "line_search": "exact_fused", "schur_solve": "fused"}}
 MJX_SOLVE = {"solver_loop": "while", "line_search": "zoom", "schur_solve": "cholesky"}
 
 
@@ -221,8 +221,10 @@ class SimConfig:
     # minimum in one sort of the rows' breakpoints, loop-free (solver/linesearch.py);
     # "exact_fused" is that search in one Pallas kernel, a bisection of the derivative in place of
     # the sort (solver/linesearch_kernel.py; off the GPU Pallas's interpreter, slower), the same
-    # step to round-off. "auto": exact on the GPU, zoom elsewhere (AUTO_SOLVE). Runs saved under
-    # schema version 2 or older ran "zoom".
+    # step to round-off. "auto": exact_fused on the GPU (H100: a soft step at batch 256 in
+    # 2.46-2.47 ms against exact's 2.76-2.85, docs/performance.md), zoom elsewhere (AUTO_SOLVE).
+    # Runs saved under schema version 2 or older ran "zoom"; GPU runs saved "auto" under 3 to 9
+    # ran and resume with "exact" (config/files.py, AUTO_BEFORE).
     line_search: str = "auto"
     # How the arrow solve's 20 x 20 Schur complement (the robot's own dofs) is solved each Newton
     # iteration (newton.arrow_hessian_solve): "cholesky" is jax.scipy's cho_factor and cho_solve

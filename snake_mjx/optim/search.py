@@ -263,10 +263,12 @@ def _clock(seconds: float) -> str:
 
 def check_saved_config(out: Path, cfg: SearchConfig) -> None:
     """ConfigError unless `out` is new or holds a search of `cfg` (up to RESUMABLE_CHANGES)."""
+    import jax
+
     saved_path = out / "config.toml"
     if saved_path.exists():
         try:
-            saved = load(saved_path)
+            saved = load(saved_path, backend=jax.default_backend())  # as `cli.resolve` resumes it
         except ConfigError as e:
             raise ConfigError(f"{out} holds an unreadable config.toml ({e}); choose another --out")
         diff = differences(cfg, saved, ignore=RESUMABLE_CHANGES)
