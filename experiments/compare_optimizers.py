@@ -80,7 +80,8 @@ def search(a) -> int:
         for name in names:
             if done[name] >= target:
                 continue
-            cfg = search_config(name, target, a.population, a.seeds, a.duration)
+            cfg = check_saved_config(a.out / name, search_config(name, target, a.population, a.seeds,
+                                                                 a.duration))
             code = Search(cfg, a.out / name, on_generation=_timing_recorder(a.out / name, jax)).run()
             if code:
                 return code

@@ -28,7 +28,7 @@ from snake_mjx.physics.sim import Simulator  # noqa: E402
 def main():
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--timestep", type=float, default=0.008)
-    p.add_argument("--line-search", default="exact", choices=("zoom", "exact"))
+    p.add_argument("--line-search", default="exact", choices=("zoom", "exact", "exact_fused"))
     p.add_argument("--population", type=int, default=256)
     p.add_argument("--chunk", type=int, default=16, help="members a device call (the batch)")
     p.add_argument("--member", type=int, action="append", help="only these members, each alone")

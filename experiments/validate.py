@@ -28,8 +28,8 @@ from pathlib import Path
 
 import numpy as np
 
-from snake_mjx.config.files import load
 from snake_mjx.control.params import load_params, params_to_dict, with_internal
+from snake_mjx.optim.search import load_saved
 
 RESULTS = Path(__file__).resolve().parent / "results"
 
@@ -83,8 +83,8 @@ def main(argv=None) -> int:
     from snake_mjx.rollout.loop import Rollout
     from snake_mjx.physics.sim import Simulator
 
-    cfgs = {"soft": load(a.soft / "config.toml"),  # the searches' own settings (levers included)
-            "hard": load(a.hard / "config.toml")}
+    cfgs = {"soft": load_saved(a.soft / "config.toml"),  # the searches' own settings (levers
+            "hard": load_saved(a.hard / "config.toml")}  # included, "auto" as they ran it here)
     alpha, alpha_rec = best_of(a.soft)
     beta, beta_rec = best_of(a.hard)
     sets = {"alpha": alpha, "beta": beta, "paper alpha": load_params("table1_soft"),

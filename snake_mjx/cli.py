@@ -15,7 +15,7 @@ from typing import Optional
 
 from snake_mjx.config import OPTIMIZERS, SearchConfig
 from snake_mjx.config.files import ConfigError, apply, load, parse_assignments
-from snake_mjx.optim.search import check_saved_config
+from snake_mjx.optim.search import check_saved_config, load_saved
 
 
 class Parser(argparse.ArgumentParser):
@@ -61,14 +61,6 @@ def add_config_arguments(p: argparse.ArgumentParser) -> None:
                    help="continue the search in --out from its latest checkpoint (error if none)")
 
 
-def _backend() -> str:
-    """The JAX backend that a resumed search runs on (its saved "auto" choices are pinned to what
-    they meant there: config.files.AUTO_BEFORE)."""
-    import jax
-
-    return jax.default_backend()
-
-
 def resolve(a: argparse.Namespace, out: Optional[Path] = None, check: bool = True) -> SearchConfig:
     """The configuration of a command line: defaults <- --config <- flags (later wins); with
     --resume the base is the config saved in `out` (default --out), and with `check` it must
@@ -77,7 +69,7 @@ def resolve(a: argparse.Namespace, out: Optional[Path] = None, check: bool = Tru
     saved_path = out / "config.toml"
     if a.resume and not saved_path.exists():
         raise ConfigError(f"--resume: {out} holds no search (no config.toml)")
-    cfg = load(saved_path, backend=_backend()) if a.resume else SearchConfig()
+    cfg = load_saved(saved_path) if a.resume else SearchConfig()
     if a.config:
         cfg = load(a.config, cfg)
     floors = getattr(a, "floors", None)
@@ -109,5 +101,5 @@ def resolve(a: argparse.Namespace, out: Optional[Path] = None, check: bool = Tru
     if cfg.run.floor_E and cfg.floor.kind != "soft":
         raise ConfigError("run.floor_E (--floors) needs the soft floor: the hard floor has no stiffness")
     if check:
-        check_saved_config(out, cfg)
+        cfg = check_saved_config(out, cfg)
     return cfg

@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import snake_mjx  # noqa: F401  (XLA flags before jax)
 
+import dataclasses
 import json
 import sys
 from pathlib import Path
@@ -67,8 +68,8 @@ def main(argv=None) -> int:
         if spec_path.exists() and json.loads(spec_path.read_text()) != spec:
             raise ConfigError(f"{out} holds another sweep (its sweep.json differs); choose another --out")
         if a.mode == "search":
-            for kind in {f.kind for f in floors}:
-                check_saved_config(out / kind, group_cfg(cfg, kind))
+            for kind in sorted({f.kind for f in floors}):  # both groups' solver choices are cfg's
+                cfg = dataclasses.replace(cfg, sim=check_saved_config(out / kind, group_cfg(cfg, kind)).sim)
     except ConfigError as e:
         return cli.fail(str(e))
     if a.mode == "evaluate":

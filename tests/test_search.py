@@ -250,6 +250,33 @@ def test_saved_auto_resumes_with_what_it_meant_on_the_backend():
     assert loads(v9, backend="gpu").sim.schur_solve == "auto"
 
 
+def test_a_re_run_continues_an_old_gpu_search_with_the_choice_it_ran(tmp_path, monkeypatch):
+    """Re-running the same command (no --resume) on a GPU over a search saved with "auto" under
+    schema 9 goes on with "exact", what that search ran, not with today's GPU choice; the same
+    after a resume has rewritten its config.toml at schema 10 with "exact"; an explicit choice
+    that differs from the saved one is refused; on the CPU "auto" stays "auto"."""
+    import jax
+
+    from snake_mjx import cli
+    from snake_mjx.config.files import apply
+    from snake_mjx.optim.search import check_saved_config
+    from snake_mjx.search import parser
+
+    (tmp_path / "config.toml").write_text(
+        dumps(SearchConfig()).replace("schema_version = 10", "schema_version = 9"))
+    assert check_saved_config(tmp_path, SearchConfig()).sim.line_search == "auto"  # the tests' CPU
+    monkeypatch.setattr(jax, "default_backend", lambda: "gpu")
+    cfg = check_saved_config(tmp_path, SearchConfig())
+    assert cfg.sim.line_search == "exact" and cfg.sim.resolved("gpu").line_search == "exact"
+    assert cfg.sim.schur_solve == "auto"  # its "auto" meant the same then
+    for resume in ([], ["--resume"]):  # the command line's paths
+        assert cli.resolve(parser().parse_args(["--out", str(tmp_path)] + resume)).sim.line_search == "exact"
+    (tmp_path / "config.toml").write_text(dumps(cfg))  # what a resumed search writes back
+    assert check_saved_config(tmp_path, SearchConfig()).sim.line_search == "exact"
+    with pytest.raises(ConfigError, match="sim.line_search"):
+        check_saved_config(tmp_path, apply(SearchConfig(), {"sim": {"line_search": "exact_fused"}}))
+
+
 @pytest.mark.parametrize("path", sorted((Path(__file__).parents[1] / "experiments" / "configs").glob("*.toml")),
                          ids=lambda p: p.name)
 def test_every_experiment_config_loads(path):

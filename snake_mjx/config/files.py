@@ -14,7 +14,7 @@ import tomllib
 from pathlib import Path
 from typing import Any
 
-from snake_mjx.config.schema import SearchConfig
+from snake_mjx.config.schema import MJX_SOLVE, SearchConfig
 
 
 RESOLVED_HEADER = "# snake_mjx search configuration (every value resolved)"
@@ -146,6 +146,16 @@ def loads(text: str, base: SearchConfig = SearchConfig(), source: str = "config"
                 if isinstance(table, dict) and table.get(key) == "auto":
                     table[key] = value
     return apply(base, data)
+
+
+def continued(cfg: SearchConfig, saved: SearchConfig) -> SearchConfig:
+    """`cfg` about to continue the search saved as `saved` (loaded for the backend that continues
+    it): each solver choice that `cfg` leaves to "auto" takes the saved search's value, so that a
+    re-run of the same command goes on as the search ran (an older schema's "auto" is pinned to
+    what it ran by `loads`; a saved "auto" stays "auto"). A choice `cfg` makes explicitly is kept,
+    and compared with the saved one like any other key."""
+    left_to_auto = {key: getattr(saved.sim, key) for key in MJX_SOLVE if getattr(cfg.sim, key) == "auto"}
+    return dataclasses.replace(cfg, sim=dataclasses.replace(cfg.sim, **left_to_auto))
 
 
 def load(path: str | Path, base: SearchConfig = SearchConfig(), backend: str | None = None) -> SearchConfig:

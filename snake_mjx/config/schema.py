@@ -173,11 +173,12 @@ SOLVER_LOOPS = ("while", "unrolled_linesearch", "unrolled")  # SimConfig.solver_
 # SimConfig.line_search: MJX's zoom, linesearch.exact_linesearch, or that search in one kernel
 LINE_SEARCHES = ("zoom", "exact", "exact_fused")
 SCHUR_SOLVES = ("cholesky", "fused")  # SimConfig.schur_solve: cho_factor/cho_solve, or cholesky_kernel
-# What SimConfig's "auto" solver_loop and line_search become on each JAX backend: the fastest
-# measured there, the same Newton iterates either way (tests/test_newton.py). On an H200 the soft
-# step at batch 256 took 4.23 ms with MJX's loops, 4.05 with the exact line search, 3.56 with it
-# unrolled (docs/performance.md); on the CPU MJX's own are the faster. A backend not named keeps
-# MJX's own.
+# What SimConfig's "auto" solver_loop, line_search and schur_solve become on each JAX backend:
+# the fastest measured there, the same Newton iterates either way (tests/test_newton.py). On an
+# H200 the soft step at batch 256 took 4.23 ms with MJX's loops, 4.05 with the exact line search,
+# 3.56 with it unrolled; on an H100 2.76-2.85 ms with the sorted exact search and 2.46-2.47 with it
+# in one kernel (docs/performance.md, the A/B table); on the CPU MJX's own are the faster. A
+# backend not named keeps MJX's own.
 AUTO_SOLVE = {"gpu": {"solver_loop": "unrolled", "line_search": "exact_fused", "schur_solve": "fused"}}
 MJX_SOLVE = {"solver_loop": "while", "line_search": "zoom", "schur_solve": "cholesky"}
 

@@ -24,7 +24,7 @@ from typing import Callable, Optional
 import numpy as np
 
 from snake_mjx.config import SearchConfig
-from snake_mjx.config.files import ConfigError, differences, dumps, load
+from snake_mjx.config.files import ConfigError, continued, differences, dumps, load
 
 # Keys that may change when a run is continued: how long it runs and how it checkpoints.
 RESUMABLE_CHANGES = ("ga.generations", "run.checkpoint_every", "run.keep_checkpoints", "run.patience",
@@ -261,17 +261,28 @@ def _clock(seconds: float) -> str:
     return f"{s // 3600}h{s % 3600 // 60:02d}m" if s >= 3600 else f"{s // 60}m{s % 60:02d}s"
 
 
-def check_saved_config(out: Path, cfg: SearchConfig) -> None:
-    """ConfigError unless `out` is new or holds a search of `cfg` (up to RESUMABLE_CHANGES)."""
+def load_saved(path: Path, base: SearchConfig = SearchConfig()) -> SearchConfig:
+    """A search's saved config.toml, loaded to run here: its "auto" solver choices pinned to what
+    they ran on this JAX backend (config.files.AUTO_BEFORE)."""
     import jax
 
+    return load(path, base, backend=jax.default_backend())
+
+
+def check_saved_config(out: Path, cfg: SearchConfig) -> SearchConfig:
+    """The config that goes on with the search in `out`: `cfg`, with the solver choices it leaves
+    to "auto" taken from the saved search's (config.files.continued), or a ConfigError unless
+    `out` is new or holds a search of `cfg` (up to RESUMABLE_CHANGES)."""
     saved_path = out / "config.toml"
-    if saved_path.exists():
-        try:
-            saved = load(saved_path, backend=jax.default_backend())  # as `cli.resolve` resumes it
-        except ConfigError as e:
-            raise ConfigError(f"{out} holds an unreadable config.toml ({e}); choose another --out")
-        diff = differences(cfg, saved, ignore=RESUMABLE_CHANGES)
-        if diff:
-            raise ConfigError(f"{out} holds a search with another config (differs in "
-                              f"{', '.join(diff)}); choose another --out or use the same config")
+    if not saved_path.exists():
+        return cfg
+    try:
+        saved = load_saved(saved_path)
+    except ConfigError as e:
+        raise ConfigError(f"{out} holds an unreadable config.toml ({e}); choose another --out")
+    cfg = continued(cfg, saved)
+    diff = differences(cfg, saved, ignore=RESUMABLE_CHANGES)
+    if diff:
+        raise ConfigError(f"{out} holds a search with another config (differs in "
+                          f"{', '.join(diff)}); choose another --out or use the same config")
+    return cfg

@@ -120,11 +120,21 @@ def exact_linesearch(m: mjx.Model, d: mjx.Data, ctx: mjx_solver.Context,
     jv = impl.efc_J @ ctx.search
     quad_gauss = jnp.stack((ctx.gauss, jnp.dot(ctx.search, ctx.Ma) - jnp.dot(ctx.search, d.qfrc_smooth),
                             0.5 * jnp.dot(ctx.search, mv)))
+    huber = _has_frictionloss(m)
     if fused:
-        step = exact_step(ctx.Jaref, jv, impl.efc_D, impl.efc_frictionloss, quad_gauss, impl.ne, impl.nf,
-                          _has_frictionloss(m))
-        return ctx.replace(qacc=ctx.qacc + step * ctx.search, Ma=ctx.Ma + step * mv,
-                           Jaref=ctx.Jaref + step * jv)
+        step = exact_step(ctx.Jaref, jv, impl.efc_D, impl.efc_frictionloss, quad_gauss,
+                          impl.ne, impl.nf, huber)
+    else:
+        step = _sorted_step(m, d, ctx, jv, quad_gauss, huber)
+    return ctx.replace(qacc=ctx.qacc + step * ctx.search, Ma=ctx.Ma + step * mv,
+                       Jaref=ctx.Jaref + step * jv)
+
+
+def _sorted_step(m: mjx.Model, d: mjx.Data, ctx: mjx_solver.Context, jv: jax.Array,
+                 quad_gauss: jax.Array, huber: bool) -> jax.Array:
+    """The step along ctx.search (jv = J p) from the sorted breakpoints (module doc), its Newton
+    correction and the cost check: 0 where moving does not lower the cost."""
+    impl = d._impl
     quad = (jnp.stack((0.5 * ctx.Jaref * ctx.Jaref, jv * ctx.Jaref, 0.5 * jv * jv)) * impl.efc_D).T
     zero = jnp.zeros(())
 
@@ -132,7 +142,7 @@ def exact_linesearch(m: mjx.Model, d: mjx.Data, ctx: mjx_solver.Context,
         return mjx_solver._LSPoint.create(m, d, ctx, a, jv, quad, quad_gauss, zero, zero, zero, zero)
 
     slope0, curve0, at, d1, d2 = breakpoints(ctx.Jaref, jv, impl.efc_D, impl.efc_frictionloss,
-                                             impl.ne, impl.nf, _has_frictionloss(m))
+                                             impl.ne, impl.nf, huber)
     a_sorted = minimiser(slope0 + quad_gauss[1], curve0 + quad_gauss[2], at, d1, d2)
     # one Newton step on the piece the minimiser lies in, with f's derivatives summed afresh
     # over the rows: it takes out the cumulative sums' round-off
@@ -142,6 +152,4 @@ def exact_linesearch(m: mjx.Model, d: mjx.Data, ctx: mjx_solver.Context,
     p0 = point(jnp.zeros(()))
     alpha = jnp.where(second.cost < first.cost, a_newton, a_sorted)
     improved = jnp.minimum(first.cost, second.cost) < p0.cost
-    step = improved * alpha
-    return ctx.replace(qacc=ctx.qacc + step * ctx.search, Ma=ctx.Ma + step * mv,
-                       Jaref=ctx.Jaref + step * jv)
+    return improved * alpha

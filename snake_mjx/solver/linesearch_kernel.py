@@ -37,8 +37,8 @@ NUM_WARPS = 8  # 2,048 rows: 8 of each row quantity a thread at 256 threads
 
 def _kernel(ne: int, nf: int, huber: bool, bits: jnp.dtype, halvings: int):
     """The kernel on rows padded to P (their D 0, so they add nothing): refs jaref, jv, efc_D,
-    frictionloss (P,), gauss (16,) holding the Gauss term's (constant, slope, curvature) at a = 0
-    in its first three lanes; out step (16,), the step in every lane."""
+    frictionloss (P,), gauss (16,) holding the Gauss term's (constant, linear, quadratic)
+    coefficients in a in its first three lanes; out step (16,), the step in every lane."""
 
     def kernel(jaref_ref, jv_ref, d_ref, f_ref, gauss_ref, out_ref):
         jaref, jv, efc_D, f = jaref_ref[...], jv_ref[...], d_ref[...], f_ref[...]
@@ -56,7 +56,8 @@ def _kernel(ne: int, nf: int, huber: bool, bits: jnp.dtype, halvings: int):
         zero = jnp.zeros((), dtype)
 
         def terms(a):
-            """Each row's (constant, slope, curvature) terms of the cost at a, by its piece."""
+            """Each row's (constant, linear, quadratic) coefficients in a of its cost on the piece
+            it is on at a."""
             x = jaref + a * jv
             on = always | (x < 0)
             t0, t1, t2 = (jnp.where(on, q, zero) for q in (q0, q1, q2))
@@ -86,8 +87,7 @@ def _kernel(ne: int, nf: int, huber: bool, bits: jnp.dtype, halvings: int):
 
         inf_bits = jnp.asarray(int(np.array(np.inf, dtype).view(bits)), bits)  # +inf's bit pattern
         _, hi = jax.lax.fori_loop(0, halvings, halve, (jnp.zeros((), bits), inf_bits))
-        a_root = jax.lax.bitcast_convert_type(hi, dtype)  # the smallest float with f' >= 0
-        a_root = jnp.where(hi == jnp.asarray(1, bits), zero, a_root)  # f' >= 0 from the start
+        a_root = jax.lax.bitcast_convert_type(hi, dtype)  # the smallest float with f' >= 0 (0: f'(0) >= 0)
         cost_root, d0, d1 = point(a_root)
         a_newton = jnp.maximum(a_root - d0 / d1, 0.0)  # one Newton step on the root's piece
         cost_newton, _, _ = point(a_newton)
@@ -107,10 +107,10 @@ def exact_step(jaref: jax.Array, jv: jax.Array, efc_D: jax.Array, frictionloss: 
 
     Rows in MJX's order, (nefc,) each: jaref (J qacc - aref), jv (J p), efc_D, frictionloss; rows
     [0, ne) equalities, [ne, ne + nf) friction (Huber rows where `huber` and frictionloss > 0),
-    the rest contacts and limits. quad_gauss (3,): the Gauss term's (constant, slope, curvature)
-    along p, as MJX's line search forms it. Returns a () array in the rows' floating type (float32
-    at least); the same step as `linesearch.exact_linesearch` to round-off (another summation
-    order). `interpret` defaults to True off the GPU (Pallas's interpreter)."""
+    the rest contacts and limits. quad_gauss (3,): the Gauss term's (constant, linear, quadratic)
+    coefficients in a along p, as MJX's line search forms them. Returns a () array in the rows'
+    floating type (float32 at least); the same step as `linesearch.exact_linesearch` to round-off
+    (another summation order). `interpret` defaults to True off the GPU (Pallas's interpreter)."""
     n = jaref.shape[-1]
     if any(x.shape != (n,) for x in (jaref, jv, efc_D, frictionloss)) or quad_gauss.shape != (3,):
         raise ValueError(f"exact_step takes four (nefc,) rows and a (3,) Gauss term, got "
@@ -124,7 +124,8 @@ def exact_step(jaref: jax.Array, jv: jax.Array, efc_D: jax.Array, frictionloss: 
     p = padded_size(n)
     rows = [jnp.pad(x.astype(dtype), (0, p - n)) for x in (jaref, jv, efc_D, frictionloss)]
     gauss = jnp.pad(quad_gauss.astype(dtype), (0, 13))
-    step = pl.pallas_call(_kernel(ne, nf, huber, bits, halvings), out_shape=jax.ShapeDtypeStruct((16,), dtype),
+    step = pl.pallas_call(_kernel(ne, nf, huber, bits, halvings),
+                          out_shape=jax.ShapeDtypeStruct((16,), dtype),
                           compiler_params=pltriton.CompilerParams(num_warps=NUM_WARPS, num_stages=1),
                           interpret=interpret)(*rows, gauss)
     return step[0]

@@ -20,7 +20,8 @@ Newton iterates as MJX's (same line search, same constraint update, same stoppin
 linear algebra of the search direction changes, so results differ from `mjx.step` by float
 round-off alone (tests/test_newton.py checks the direction against MJX's dense solve and a step
 against `mjx.step`). `SimConfig.line_search = "exact"` swaps MJX's zoom line search for
-`snake_mjx.solver.linesearch`'s exact one (the same iterates to the zoom's tolerance). The dofs' split
+`snake_mjx.solver.linesearch`'s exact one (the same iterates to the zoom's tolerance), and
+"exact_fused" for that search in one kernel (`snake_mjx.solver.linesearch_kernel`). The dofs' split
 and the constraint Jacobian in it (never the dense efc_J: its robot columns and one block entry
 per row) are `snake_mjx.solver.arrow`'s.
 
@@ -158,8 +159,8 @@ def solve(m: mjx.Model, d: mjx.Data, arrow: ArrowLayout, rows: RowBlocks,
     line search's zoom steps, "unrolled" also the Newton iterations, as straight-line masked
     copies (`_masked_loop`): the same iterates, a loop-free program. `line_search`
     (SimConfig.line_search): "zoom" is MJX's, "exact" `linesearch.exact_linesearch` (loop-free
-    whatever `loop` says), "exact_fused" the same search in one kernel. `schur_solve` (SimConfig.schur_solve): "cholesky" or "fused"
-    (`arrow_hessian_solve`)."""
+    whatever `loop` says), "exact_fused" the same search in one kernel. `schur_solve`
+    (SimConfig.schur_solve): "cholesky" or "fused" (`arrow_hessian_solve`)."""
     if loop not in SOLVER_LOOPS:
         raise ValueError(f"loop must be one of {SOLVER_LOOPS}, got {loop!r}")
     if line_search not in LINE_SEARCHES:
