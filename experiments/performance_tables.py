@@ -421,7 +421,7 @@ def ab_md() -> str:
     devices = {json.loads((BENCH / f).read_text())["info"]["device"] for f in files}
     if len(devices) != 1:
         raise SystemExit(f"error: the A/B files ran on {sorted(devices)}, not one kind of card")
-    return "\n".join(lines) + f"\n\n{len(files)} files under docs/bench/ab/ ({', '.join(AB_CALLS)}).\n"
+    return "\n".join(lines) + f"\n\n{len(files)} JSON files under docs/bench/ab/ ({', '.join(AB_CALLS)}).\n"
 
 
 def levers_md() -> str:

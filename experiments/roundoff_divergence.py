@@ -3,17 +3,19 @@
 Settings that give the same Newton iterates to float round-off (the line search's and the Schur
 solve's implementations) still step a chaotic system: a contact that enters or leaves a step
 earlier in one of them amplifies the round-off. This steps the scripted sidewinding pattern from
-rest for each setting, the same batch of straight robots, and prints the largest |qpos|
-difference from the first setting at a few steps, so that a new setting's divergence can be set
-beside that of one already trusted (docs/performance.md, the A/B table's physics check).
+rest for each setting (one trajectory: every member of the batch starts straight and at rest, so
+`--batch` changes only the batch's program) and prints the largest |qpos| difference from the
+first setting up to a few steps, so that a new setting's divergence can be set beside that of
+one already trusted (docs/performance.md, the A/B table's physics check).
 
     python experiments/roundoff_divergence.py soft                       # the three default settings
     python experiments/roundoff_divergence.py hard --batch 8 \\
         --settings line_search=exact line_search=exact_fused
 
-Each setting is SimConfig KEY=VALUE pairs joined by commas, on top of `--base`; the first is the
-reference. Runs on whatever JAX backend is present (minutes a setting for the soft floor on a
-2-core CPU: one compile each).
+Each setting is bench's levers as KEY=VALUE pairs joined by commas (snake_mjx.perf.levers.LEVERS,
+each value of the lever's type), on top of `--base`; the first is the reference. Runs on
+whatever JAX backend is present (minutes a setting for the soft floor on a 2-core CPU: one
+compile each).
 """
 
 from __future__ import annotations
@@ -21,12 +23,14 @@ from __future__ import annotations
 import argparse
 import time
 
+import snake_mjx  # noqa: F401  (XLA flags before jax)
+
 import jax
 import jax.numpy as jnp
 import numpy as np
 
 from snake_mjx.control.scripted import sidewinding_targets
-from snake_mjx.perf.levers import model_config
+from snake_mjx.perf.levers import LEVERS, model_config
 from snake_mjx.perf.throughput import rest_state
 from snake_mjx.physics.sim import Simulator
 
@@ -36,11 +40,17 @@ REPORT_STEPS = (10, 50, 100, 150, 200)
 
 
 def parse_setting(text: str) -> dict:
-    """'a=b,c=d' -> {'a': 'b', 'c': 'd'} (an empty text: no levers)."""
-    pairs = [item.split("=", 1) for item in text.split(",") if item]
-    if any(len(p) != 2 for p in pairs):
-        raise SystemExit(f"error: a setting is KEY=VALUE[,KEY=VALUE...], got {text!r}")
-    return dict(pairs)
+    """'line_search=exact,iterations=3' -> {'line_search': 'exact', 'iterations': 3}: each value
+    as its lever's type (an empty text: no levers)."""
+    kinds = {name: kind for name, _, kind, _ in LEVERS}
+    levers = {}
+    for item in filter(None, text.split(",")):
+        key, sep, value = item.partition("=")
+        if not sep or key not in kinds:
+            raise SystemExit(f"error: a setting is LEVER=VALUE[,...] with a lever of {sorted(kinds)}, "
+                             f"got {item!r}")
+        levers[key] = kinds[key](value)
+    return levers
 
 
 def qpos_path(floor: str, levers: dict, batch: int, steps: int) -> np.ndarray:
@@ -75,11 +85,10 @@ def main(argv=None) -> int:
               f"{bool(np.isfinite(paths[setting]).all())}", flush=True)
     reference, *others = a.settings
     shown = [s for s in REPORT_STEPS if s <= a.steps]
-    for setting in others:
-        gap = np.abs(paths[setting] - paths[reference]).max(axis=(1, 2))
-        print(f"{a.floor} {setting} vs {reference}: max |dqpos| at steps "
+    for setting in others:  # the largest gap up to each shown step (qpos after step s: index s - 1)
+        gap = np.maximum.accumulate(np.abs(paths[setting] - paths[reference]).max(axis=(1, 2)))
+        print(f"{a.floor} {setting} vs {reference}: largest |dqpos| up to step "
               f"{'/'.join(map(str, shown))}: " + " ".join(f"{gap[s - 1]:.1e}" for s in shown), flush=True)
-    print(f"largest |qpos|: {np.abs(paths[reference]).max():.2f}")
     return 0
 
 

@@ -394,9 +394,10 @@ def test_unrolled_solver_loops_give_the_same_solve(pressed):
 
 def test_exact_line_search_gives_the_zoom_s_solve(pressed):
     """`line_search = "exact"` (linesearch.exact_linesearch: the line's minimum from one sort of
-    the rows' breakpoints) and "exact_fused" (that search in one kernel) against MJX's zoom, on
-    one pressed state with the servo's friction-loss rows and hundreds of contacts: the first line search's step and cost, and the whole solve's
-    qacc and constraint forces (MJX's zoom stops within its tolerance of the same minimum)."""
+    the rows' breakpoints) and "exact_fused" (that search in one kernel) against MJX's zoom,
+    on one pressed state with the servo's friction-loss rows and hundreds of contacts: the first
+    line search's step and cost, and the whole solve's qacc and constraint forces (MJX's zoom
+    stops within its tolerance of the same minimum)."""
     sim, m, d = pressed
     d, rows = jax.jit(lambda m, d: smooth.smooth_dynamics(m, d, sim.arrow))(m, d)
 

@@ -17,13 +17,14 @@ import io
 import json
 import os
 import signal
+import sys
 import time
 from pathlib import Path
 from typing import Callable, Optional
 
 import numpy as np
 
-from snake_mjx.config import SearchConfig
+from snake_mjx.config import MJX_SOLVE, SearchConfig
 from snake_mjx.config.files import ConfigError, continued, differences, dumps, load
 
 # Keys that may change when a run is continued: how long it runs and how it checkpoints.
@@ -280,7 +281,11 @@ def check_saved_config(out: Path, cfg: SearchConfig) -> SearchConfig:
         saved = load_saved(saved_path)
     except ConfigError as e:
         raise ConfigError(f"{out} holds an unreadable config.toml ({e}); choose another --out")
-    cfg = continued(cfg, saved)
+    went_on = continued(cfg, saved)
+    for key in (k for k in MJX_SOLVE if getattr(went_on.sim, k) != getattr(cfg.sim, k)):
+        print(f"{out}: sim.{key} = {getattr(went_on.sim, key)!r}, as the saved search ran "
+              f"(the command leaves it to \"auto\")", file=sys.stderr, flush=True)
+    cfg = went_on
     diff = differences(cfg, saved, ignore=RESUMABLE_CHANGES)
     if diff:
         raise ConfigError(f"{out} holds a search with another config (differs in "

@@ -14,7 +14,8 @@ short runs stays the scatter: as one gather with constant indices, under `vmap` 
 reads the batch as its minor axis (an (nv, batch) layout), which in one H100 trace of the soft
 step at batch 256 made J^T f's assembly in the Newton solve's constraint update 0.273 ms a step
 (3 calls), where an earlier trace of the scattering code had 0.073 ms for the whole stage
-(docs/bench/h100_2026-12-22_soft_trace_b256_static_gather.json and _dofmajor.json). Pure data
+(docs/bench/h100_2026-12-22_soft_trace_b256_static_gather.json and
+h100_2026-12-22_soft_trace_b256_dofmajor.json). Pure data
 movement either way: the results equal the scatters' bit for bit (tests/test_static_rows.py).
 Which form is faster is measured per call site, not assumed (docs/performance.md's A/B table):
 the Newton solve's robot-and-block vectors (`arrow.ArrowLayout.assemble`) are scatters again,
