@@ -91,6 +91,11 @@ def test_minimiser_beyond_every_breakpoint_and_at_zero(exact_alpha):
     assert float(exact_alpha(*rows, jnp.array(gauss), ne, nf, False)) == 0.0
 
 
+def _batched(members):
+    """`_rows` of several members as the kernel's grid takes them: each row quantity (batch, nefc)."""
+    return [np.stack([rows[i] for rows, _ in members]) for i in range(4)]
+
+
 @pytest.fixture(scope="module")
 def fused_step():
     """linesearch_kernel.exact_step under vmap (the kernel's grid), rows batched, jitted once."""
@@ -106,8 +111,8 @@ def test_fused_step_is_the_zero_of_the_piecewise_derivative(fused_step, huber):
     closer than the sorted search's closed form needs to be (rel 1e-4 above)."""
     ne, nf = 3, 14
     members = [_rows(seed, ne, nf) for seed in range(4)]
-    rows = [np.stack([m[0][i] for m in members]) for i in range(4)]
-    # the Gauss term as MJX's line search forms it: (cost, slope, curvature) at a = 0
+    rows = _batched(members)
+    # the Gauss term as MJX's line search forms it: (constant, linear, quadratic) coefficients in a
     gauss = np.float32([[1.0, g[0], g[1]] for _, g in members])
     got = np.asarray(fused_step(*rows, gauss, ne, nf, huber))
     want = [_bisect(r, g, ne, nf, huber) for r, g in members]
@@ -127,7 +132,7 @@ def test_fused_step_past_every_breakpoint_at_zero_and_in_float64(fused_step):
     assert none == 0.0
     with jax.enable_x64(True):
         members = [_rows(seed) for seed in range(2)]
-        rows64 = [jnp.asarray(np.stack([m[0][i] for m in members]), jnp.float64) for i in range(4)]
+        rows64 = [jnp.asarray(r, jnp.float64) for r in _batched(members)]
         gauss64 = jnp.asarray([[0.0, g[0], g[1]] for _, g in members], jnp.float64)
         got = jax.vmap(lambda *r: linesearch_kernel.exact_step(*r, 3, 14, True))(*rows64, gauss64)
         assert got.dtype == jnp.float64
