@@ -5,7 +5,7 @@ cost along its search direction, found and checked in a single program per batch
 Why: `linesearch.exact_linesearch` is loop-free but still many small kernels on the GPU: the
 rows' breakpoints, a sort of them, two cumulative sums, and three evaluations of the cost (each
 a few reductions over the rows), around 80 kernels and 4 sorts a soft step (docs/performance.md,
-the trace). Here they are one program that holds the member's rows in registers.
+the trace). Here they are one program that holds the member's rows as one tile.
 
 The same minimum, found another way: f'(a) (module doc of `linesearch`) is continuous and
 nondecreasing, so its zero is the smallest float a with f'(a) >= 0, and a bisection over the
