@@ -312,51 +312,59 @@ def _tiled(n: int, *args):
 def _contact_pyramidal(m: mjx.Model, d: mjx.Data, arrow: ArrowLayout,
                        condim: int) -> Optional[mjx_constraint._Efc]:
     """MJX's `_efc_contact_pyramidal` with each contact body's point Jacobian taken over the
-    robot's dofs (masked by `body_robot_mask`) and the block's one dof, not over all nv."""
+    robot's dofs (masked by `body_robot_mask`) and the block's one, not over all nv, and the
+    pyramid's rows formed before they meet the dofs.
+
+    MJX takes each body's point Jacobian (jacp = v + w x o per dof, o the contact point from the
+    body's root subtree centre of mass; jacr = w), projects their difference on the contact
+    frame, then combines the frame's rows into the pyramid's edges (n +- mu_i t_i). All three
+    are linear, so each edge is first a 6-vector per body, q = [o x a + r, a] (a the edge's
+    translational direction, r its rotational one, condim > 3), and a row's entry at a dof is
+    q . cdof there: a sum of six products per row and dof, written straight into the dof-major
+    robot columns, with no (ncon, nr + 1, 3) Jacobian pair per body between (the same rows to
+    float round-off)."""
     con_id = np.nonzero(d._impl.contact.dim == condim)[0]
     if con_id.size == 0:
         return None
     cdof_r, cdof_b = d.cdof[arrow.robot_dof], d.cdof[arrow.block_dof]  # (nr, 6), (nb, 6)
     body_block, robot_mask = jnp.asarray(arrow.body_block), jnp.asarray(arrow.body_robot_mask)
     n_rows = 2 * (condim - 1)
+    edge = np.arange(n_rows)
 
     @jax.vmap
     def rows(c):
         pos = c.dist - c.includemargin
         active = pos < 0
-        body1, body2 = jnp.asarray(m.geom_bodyid)[c.geom]
-
-        def point_jac(body):  # (nr + 1, 3) each: robot columns, then the body's block column
-            offset = c.pos - d.subtree_com[jnp.asarray(m.body_rootid)[body]]
-            moved = robot_mask[body][:, None]
-            blk = body_block[body]
-            cdof = cdof_b[jnp.maximum(blk, 0)] * (blk >= 0)
-            jacp = jnp.concatenate([(cdof_r[:, 3:] + jnp.cross(cdof_r[:, :3], offset)) * moved,
-                                    (cdof[3:] + jnp.cross(cdof[:3], offset))[None]])
-            jacr = jnp.concatenate([cdof_r[:, :3] * moved, cdof[None, :3]])
-            return jacp, jacr
-
-        jac1p, jac1r = point_jac(body1)
-        jac2p, jac2r = point_jac(body2)
-        diff = c.frame @ (jac2p - jac1p).T
-        if condim > 3:
-            diff = jnp.concatenate((diff, (c.frame @ (jac2r - jac1r).T)), axis=0)
+        bodies = jnp.asarray(m.geom_bodyid)[c.geom]  # (2,): body1, body2
         fri = jnp.repeat(c.friction[: condim - 1], 2, axis=0).at[1::2].mul(-1)
-        j = (diff[0] + jnp.repeat(diff[1:condim], 2, axis=0) * fri[:, None]) * active
-        block = jnp.maximum(jnp.maximum(body_block[body1], body_block[body2]), 0)
-        invweight = m.body_invweight0[body1, 0] + m.body_invweight0[body2, 0]
+        # the edges in the contact frame's coordinates (n_rows, condim): e_0 + fri_k e_(1 + k // 2)
+        edges = jnp.zeros((n_rows, condim)).at[:, 0].set(1.0).at[edge, 1 + edge // 2].set(fri)
+        trans = edges[:, :3] @ c.frame  # (n_rows, 3) in the world
+        rot = edges[:, 3:] @ c.frame[: condim - 3] if condim > 3 else jnp.zeros_like(trans)
+        offset = c.pos - d.subtree_com[jnp.asarray(m.body_rootid)[bodies]]  # (2, 3)
+        # (2, n_rows, 6) per body and edge, against cdof's (angular, linear); body1's negated
+        q = jnp.concatenate([jnp.cross(offset[:, None], trans[None]) + rot[None],
+                             jnp.broadcast_to(trans, (2, n_rows, 3))], axis=-1)
+        q = q * (jnp.array([-1.0, 1.0]) * active)[:, None, None]
+        blk = body_block[bodies]
+        value = jnp.sum(q * (cdof_b[jnp.maximum(blk, 0)] * (blk >= 0)[:, None])[:, None], axis=(0, 2))
+        block = jnp.maximum(jnp.max(blk), 0)
+        invweight = m.body_invweight0[bodies[0], 0] + m.body_invweight0[bodies[1], 0]
         invweight = invweight + fri[0] * fri[0] * invweight
         invweight = invweight * 2 * fri[0] * fri[0] / m.opt.impratio
-        jac = RowBlocks(j[:, :-1].T, jnp.full(n_rows, block), j[:, -1])
-        return mjx_constraint._Efc(jac, *_tiled(n_rows, pos * active, pos, invweight, c.solref,
-                                                 c.solimp, c.includemargin, jnp.zeros_like(pos)))
+        efc = mjx_constraint._Efc(None, *_tiled(n_rows, pos * active, pos, invweight, c.solref,
+                                                c.solimp, c.includemargin, jnp.zeros_like(pos)))
+        return efc, q, robot_mask[bodies], jnp.full(n_rows, block), value
 
     contact = jax.tree_util.tree_map(lambda x: x[con_id], d._impl.contact)
-    efc = rows(contact)  # every field (ncon, ...): the contacts' rows, one contact after another
-    jac = efc.J
-    jac = RowBlocks(jnp.swapaxes(jac.jac_robot_t, 0, 1).reshape(jac.jac_robot_t.shape[1], -1),
-                    jac.block.reshape(-1), jac.value.reshape(-1))
-    return jax.tree_util.tree_map(jnp.concatenate, efc.replace(J=None)).replace(J=jac)
+    efc, q, moved, block, value = rows(contact)  # (ncon, ...): the contacts' rows, one after another
+    # (nr, ncon, n_rows): each body's q . cdof where the robot dof moves that body, summed; the
+    # twelve products written out, so that XLA makes them one elementwise kernel, not a
+    # reduction over an axis of six
+    jac_robot_t = sum(sum(q[None, :, b, :, x] * cdof_r[:, x, None, None] for x in range(6))
+                      * moved[:, b].T[:, :, None] for b in range(2))
+    jac = RowBlocks(jac_robot_t.reshape(cdof_r.shape[0], -1), block.reshape(-1), value.reshape(-1))
+    return jax.tree_util.tree_map(jnp.concatenate, efc).replace(J=jac)
 
 
 def constraint_rows(m: mjx.Model, d: mjx.Data, arrow: ArrowLayout) -> tuple[mjx.Data, RowBlocks]:
