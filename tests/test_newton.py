@@ -189,8 +189,9 @@ def test_arrow_constraint_rows_equal_mjx(pressed, condim):
     np.testing.assert_allclose(summed, jax.ops.segment_sum(x * split.value, split.block, sim.arrow.block_dof.size),
                                atol=1e-5 * float(jnp.abs(split.value).max()))
     op = arrow.ArrowJacobian(rows, sim.arrow)
+    grouped = op._replace(groups=groups)  # J^T f's block part summed a contact at a time
     v, f = (jax.random.normal(key, (n,)) for key, n in zip(jax.random.split(jax.random.PRNGKey(2)), jac.shape[::-1]))
-    for got, want in ((op @ v, jac @ v), (op.T @ f, jac.T @ f)):
+    for got, want in ((op @ v, jac @ v), (op.T @ f, jac.T @ f), (grouped.T @ f, jac.T @ f)):
         np.testing.assert_allclose(np.asarray(got), np.asarray(want), atol=1e-5 * float(jnp.abs(want).max()))
 
 

@@ -286,11 +286,14 @@ class ArrowJacobian(NamedTuple):
     It stands in for `efc_J` in the `Data` that MJX's solver functions see during the solve
     (`Context.create`, `_linesearch` and `_update_constraint` only form `efc_J @ v` and
     `efc_J.T @ f`), so those functions run unchanged; the products differ from the dense ones by
-    summation order alone."""
+    summation order alone. With the rows' `groups` (`row_groups`), J^T f's block part sums each
+    contact's rows before it adds them into their block, one term a contact in the scatter
+    instead of one a row, as the Newton direction does."""
 
     rows: RowBlocks
     arrow: ArrowLayout
     transposed: bool = False
+    groups: Optional[RowGroups] = None
 
     @property
     def T(self) -> "ArrowJacobian":  # noqa: N802 (numpy's name)
@@ -299,7 +302,10 @@ class ArrowJacobian(NamedTuple):
     def __matmul__(self, x: jax.Array) -> jax.Array:
         rows = self.rows
         if self.transposed:  # (nv,) = J^T f
-            on_block = jax.ops.segment_sum(rows.value * x, rows.block, self.arrow.block_dof.size)
+            terms, block = rows.value * x, rows.block
+            if self.groups is not None:
+                terms, block = self.groups.sum(terms), self.groups.first(block)
+            on_block = jax.ops.segment_sum(terms, block, self.arrow.block_dof.size)
             return self.arrow.assemble(rows.jac_robot_t @ x, on_block)
         return rows.times(x, self.arrow)  # (nefc,) = J v
 

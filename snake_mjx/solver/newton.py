@@ -175,7 +175,8 @@ def solve(m: mjx.Model, d: mjx.Data, arrow: ArrowLayout, rows: RowBlocks,
         m, d, ctx, arrow, rows, schur_solve))
     Context = mjx_solver.Context
     d_full = d
-    d = d.replace(_impl=d._impl.replace(efc_J=ArrowJacobian(rows, arrow)))
+    jac = ArrowJacobian(rows, arrow, groups=row_groups(d, rows.value.shape[0]))
+    d = d.replace(_impl=d._impl.replace(efc_J=jac))
 
     def cond(ctx):
         improvement = mjx_solver._rescale(m, d, ctx.prev_cost - ctx.cost)
