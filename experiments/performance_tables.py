@@ -177,12 +177,12 @@ DT8_CMDBUF = [Run("h100_2026-12-21_soft_rollouts256_T30_dt8ms_cap256_cmdbuf_1.js
 
 # The GPU table: what the package does today on each workload measured (files of docs/bench/).
 # Runs of one command in one row; every row's settings are in its command. All of one call
-# (experiments/device/run.sh under --gate), beside the fair pools of SAME_CALL_POOLS.
-STEPS = "h100_2026-12-22_soft_step_b256_1024_4096_static_slices.json"
-STEPS_SLOTS48 = "h100_2026-12-22_soft_step_b256_static_slices_slots48.json"
-SOFT_ROLLOUTS = Run("h100_2026-12-22_soft_rollouts256_T30_static_slices.json", "mjx-rollout", "soft")
-SOFT_ROLLOUTS_SLOTS48 = Run("h100_2026-12-22_soft_rollouts256_T30_static_slices_slots48.json", "mjx-rollout", "soft")
-HARD = "h100_2026-12-22_hard_rollouts256_T30_steps_static_slices.json"
+# (experiments/device/run.sh under --gate), beside the fair pools of SAME_CALL.
+STEPS = "h100_2026-12-22_soft_step_b256_1024_4096_edge_rows.json"
+STEPS_SLOTS48 = "h100_2026-12-22_soft_step_b256_edge_rows_slots48.json"
+SOFT_ROLLOUTS = Run("h100_2026-12-22_soft_rollouts256_T30_edge_rows.json", "mjx-rollout", "soft")
+SOFT_ROLLOUTS_SLOTS48 = Run("h100_2026-12-22_soft_rollouts256_T30_edge_rows_slots48.json", "mjx-rollout", "soft")
+HARD = "h100_2026-12-22_hard_rollouts256_T30_steps_edge_rows.json"
 HARD_ROLLOUTS = Run(HARD, "mjx-rollout", "hard")
 GPU_ROWS = (
     ("soft floor, one batched step, batch 256", [Run(STEPS, "mjx", "soft", batch=256)]),
@@ -197,8 +197,8 @@ GPU_ROWS = (
 
 # The plain-MuJoCo pool (bench's C rows): one process per core of the GPU machine's host.
 CPU_ROWS = (
-    ("soft floor as a full static field of blocks", "h100_2026-12-22_soft_cpu_pool_near_robot_static_slices.json", "soft"),
-    ("hard floor, the same MJCF", "h100_2026-12-22_hard_cpu_pool_same_mjcf_static_slices.json", "hard"),
+    ("soft floor as a full static field of blocks", "h100_2026-12-22_soft_cpu_pool_near_robot_edge_rows.json", "soft"),
+    ("hard floor, the same MJCF", "h100_2026-12-22_hard_cpu_pool_same_mjcf_edge_rows.json", "hard"),
 )
 
 # What one lever buys, each side measured in one call on one card: (lever, without, with).
@@ -254,7 +254,7 @@ LEVER_ROWS = (
      [Run("h200_2026-12-16_soft_step_b256_cap256_newton2_ls3.json", "mjx", "soft", xla_flags="")]),
 )
 
-TRACE = Run("h100_2026-12-22_soft_trace_b256_static_slices.json", "mjx-trace", "soft")
+TRACE = Run("h100_2026-12-22_soft_trace_b256_edge_rows.json", "mjx-trace", "soft")
 
 
 def measure(run: Run) -> tuple[float, str]:
@@ -311,9 +311,11 @@ def cpu_md() -> str:
 # against the package's Newton 4) and its whole T = 30 s rollouts.
 # (file, which call): the pools of the GPU rows' call first, then a pool of every setting that
 # ran in another call on another machine of the same kind.
-FAIR_POOL_FILES = (("h100_2026-12-22_soft_cpu_pool_near_robot_static_slices.json", "the GPU rows' call"),
-                   ("h100_2026-12-22_hard_cpu_pool_same_mjcf_static_slices.json", "the GPU rows' call"),
-                   ("h100_2026-12-22_soft_cpu_pool_near_robot_static_slices_slots48.json", "the GPU rows' call"),
+FAIR_POOL_FILES = (("h100_2026-12-22_soft_cpu_pool_near_robot_edge_rows.json", "the GPU rows' call"),
+                   ("h100_2026-12-22_hard_cpu_pool_same_mjcf_edge_rows.json", "the GPU rows' call"),
+                   ("h100_2026-12-22_soft_cpu_pool_near_robot_edge_rows_slots48.json", "the GPU rows' call"),
+                   ("h100_2026-12-22_soft_cpu_pool_near_robot_exact_fused.json", "an earlier call"),
+                   ("h100_2026-12-22_hard_cpu_pool_same_mjcf_exact_fused.json", "an earlier call"),
                    ("h100_2026-12-22_soft_cpu_pool_near_robot.json", "another call"),
                    ("h100_2026-12-22_hard_cpu_pool_same_mjcf.json", "another call"))
 
@@ -345,19 +347,27 @@ def fair_pool_md() -> str:
     return "\n".join(lines) + "\n\nFiles (docs/bench/): " + ", ".join(f"`{f}`" for f, _ in FAIR_POOL_FILES) + ".\n"
 
 
-# The GPU against the fair pool of its own call, on one host: (floor, the GPU's rollouts, the pool).
-SAME_CALL = (("soft", SOFT_ROLLOUTS, FAIR_POOL_FILES[0][0]), ("hard", HARD_ROLLOUTS, FAIR_POOL_FILES[1][0]))
+# The GPU against the fair pool of its own call, on one host: (floor, the call, the GPU's rollouts,
+# the pool), the tables' call first, then an earlier call on another machine (the code one commit
+# pair before: docs/performance.md's A/B table, call 6).
+SAME_CALL = (("soft", "the tables' call", SOFT_ROLLOUTS, FAIR_POOL_FILES[0][0]),
+             ("hard", "the tables' call", HARD_ROLLOUTS, FAIR_POOL_FILES[1][0]),
+             ("soft", "an earlier call (fdee5a4)",
+              Run("h100_2026-12-22_soft_rollouts256_T30_exact_fused.json", "mjx-rollout", "soft"), FAIR_POOL_FILES[3][0]),
+             ("hard", "an earlier call (fdee5a4)",
+              Run("h100_2026-12-22_hard_rollouts256_T30_steps_exact_fused.json", "mjx-rollout", "hard"),
+              FAIR_POOL_FILES[4][0]))
 TARGET_RATIO = 15  # issue 50: the GPU's T = 30 s rollouts/s at least 15x the fair pool's
 
 
 def versus_md() -> str:
-    lines = ["| floor | device | date | GPU: T = 30 s rollouts/s (population) | fair pool: T = 30 s rollouts/s "
-             "(setting, processes) | GPU / pool |", "| --- | --- | --- | ---: | ---: | ---: |"]
-    for floor, gpu, file in SAME_CALL:
+    lines = ["| floor | call | device | date | GPU: T = 30 s rollouts/s (population) | fair pool: T = 30 s rollouts/s "
+             "(setting, processes) | GPU / pool |", "| --- | --- | --- | --- | ---: | ---: | ---: |"]
+    for floor, call, gpu, file in SAME_CALL:
         pool = next(r for r in load(file)["results"] if r.get("fair_baseline"))
         if load(file)["info"]["date"] != gpu.info["date"] or gpu.row["duration"] != pool["duration"]:
             raise SystemExit(f"error: {file} and {gpu.file} are not one call's rows")
-        lines.append(f"| {floor} | {gpu.device} and its host | {gpu.info['date']} | "
+        lines.append(f"| {floor} | {call} | {gpu.device} and its host | {gpu.info['date']} | "
                      f"{gpu.row['rollouts_per_s']:.2f} ({gpu.row['population']}) | "
                      f"{pool['rollouts_per_s']:.3f} ({pool['solver']} {pool['iterations']}, {pool['processes']}) | "
                      f"{gpu.row['rollouts_per_s'] / pool['rollouts_per_s']:.1f}x |")
@@ -370,7 +380,7 @@ def versus_md() -> str:
 # of static-rows sites put back to `.at[].set` (experiments/static_rows_variants.py); a revision
 # a call did not run shows "-".
 AB_CALLS = ("h100_2026-12-22_call1", "h100_2026-12-22_call2", "h100_2026-12-22_call3",
-            "h100_2026-12-22_call4", "h100_2026-12-22_call5")
+            "h100_2026-12-22_call4", "h100_2026-12-22_call5", "h100_2026-12-22_call6")
 # (file prefix, what the row is, the calls that ran it)
 AB_ROWS = (("hard_step_b1024", "hard step, Newton, batch 1024", AB_CALLS[:2] + AB_CALLS[4:]),
            ("soft_step_b256", "soft step, Newton, batch 256", AB_CALLS))
@@ -394,6 +404,9 @@ AB_REVISIONS = (
     ("d315b08_fused_complement", "d315b08, the complement formed in the fused solve's kernel (\"fused_complement\", since removed)"),
     ("bd450ce", "the exact line search by a sort of the breakpoints (line_search \"exact\")"),
     ("bd450ce_exact_fused", "bd450ce, that search in one kernel, a bisection in place of the sort (\"exact_fused\")"),
+    ("fdee5a4", "\"exact_fused\" the GPU's default (84d9598): bd450ce_exact_fused's step"),
+    ("eca208b", "+ a pyramidal contact's rows from its edges' 6-vectors against cdof, no Jacobian pair per body"),
+    ("f5d4c3b", "+ J^T f's block part summed a contact at a time before its scatter (the tables' code)"),
 )
 
 
