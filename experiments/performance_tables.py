@@ -182,6 +182,8 @@ STEPS = "h100_2026-12-22_soft_step_b256_1024_4096_edge_rows.json"
 STEPS_SLOTS48 = "h100_2026-12-22_soft_step_b256_edge_rows_slots48.json"
 SOFT_ROLLOUTS = Run("h100_2026-12-22_soft_rollouts256_T30_edge_rows.json", "mjx-rollout", "soft")
 SOFT_ROLLOUTS_SLOTS48 = Run("h100_2026-12-22_soft_rollouts256_T30_edge_rows_slots48.json", "mjx-rollout", "soft")
+# the best batch's rollouts, in a later call on another machine beside its own pool (SAME_CALL)
+SOFT_ROLLOUTS_1024 = Run("h100_2026-12-22_soft_rollouts1024_T30_edge_rows.json", "mjx-rollout", "soft")
 HARD = "h100_2026-12-22_hard_rollouts256_T30_steps_edge_rows.json"
 HARD_ROLLOUTS = Run(HARD, "mjx-rollout", "hard")
 GPU_ROWS = (
@@ -190,6 +192,7 @@ GPU_ROWS = (
     ("soft floor, one batched step, batch 4096", [Run(STEPS, "mjx", "soft", batch=4096)]),
     ("soft floor, 256 rollouts of T = 30 s", [SOFT_ROLLOUTS]),
     ("soft floor, 256 rollouts of T = 30 s, 48 block slots a link", [SOFT_ROLLOUTS_SLOTS48]),
+    ("soft floor, 1024 rollouts of T = 30 s (a later call)", [SOFT_ROLLOUTS_1024]),
     ("hard floor, one batched step, batch 256", [Run(HARD, "mjx", "hard", batch=256, solver="Newton")]),
     ("hard floor, one batched step, batch 1024", [Run(HARD, "mjx", "hard", batch=1024, solver="Newton")]),
     ("hard floor, 256 rollouts of T = 30 s", [HARD_ROLLOUTS]),
@@ -314,6 +317,7 @@ def cpu_md() -> str:
 FAIR_POOL_FILES = (("h100_2026-12-22_soft_cpu_pool_near_robot_edge_rows.json", "the GPU rows' call"),
                    ("h100_2026-12-22_hard_cpu_pool_same_mjcf_edge_rows.json", "the GPU rows' call"),
                    ("h100_2026-12-22_soft_cpu_pool_near_robot_edge_rows_slots48.json", "the GPU rows' call"),
+                   ("h100_2026-12-22_soft_cpu_pool_near_robot_edge_rows_b1024call.json", "the 1024 rollouts' call"),
                    ("h100_2026-12-22_soft_cpu_pool_near_robot_exact_fused.json", "an earlier call"),
                    ("h100_2026-12-22_hard_cpu_pool_same_mjcf_exact_fused.json", "an earlier call"),
                    ("h100_2026-12-22_soft_cpu_pool_near_robot.json", "another call"),
@@ -352,11 +356,12 @@ def fair_pool_md() -> str:
 # pair before: docs/performance.md's A/B table, call 6).
 SAME_CALL = (("soft", "the tables' call", SOFT_ROLLOUTS, FAIR_POOL_FILES[0][0]),
              ("hard", "the tables' call", HARD_ROLLOUTS, FAIR_POOL_FILES[1][0]),
+             ("soft", "a later call (the best batch)", SOFT_ROLLOUTS_1024, FAIR_POOL_FILES[3][0]),
              ("soft", "an earlier call (fdee5a4)",
-              Run("h100_2026-12-22_soft_rollouts256_T30_exact_fused.json", "mjx-rollout", "soft"), FAIR_POOL_FILES[3][0]),
+              Run("h100_2026-12-22_soft_rollouts256_T30_exact_fused.json", "mjx-rollout", "soft"), FAIR_POOL_FILES[4][0]),
              ("hard", "an earlier call (fdee5a4)",
               Run("h100_2026-12-22_hard_rollouts256_T30_steps_exact_fused.json", "mjx-rollout", "hard"),
-              FAIR_POOL_FILES[4][0]))
+              FAIR_POOL_FILES[5][0]))
 TARGET_RATIO = 15  # issue 50: the GPU's T = 30 s rollouts/s at least 15x the fair pool's
 
 
