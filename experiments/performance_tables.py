@@ -177,12 +177,13 @@ DT8_CMDBUF = [Run("h100_2026-12-21_soft_rollouts256_T30_dt8ms_cap256_cmdbuf_1.js
 
 # The GPU table: what the package does today on each workload measured (files of docs/bench/).
 # Runs of one command in one row; every row's settings are in its command. All of one call
-# (experiments/device/run.sh under --gate), beside the fair pools of SAME_CALL.
+# (experiments/bench_defaults.sh, under --gate) beside the fair pools of SAME_CALL, but the 1024
+# rollouts: a call of their own, alone after their host's pool.
 STEPS = "h100_2026-12-22_soft_step_b256_1024_4096_edge_rows.json"
 STEPS_SLOTS48 = "h100_2026-12-22_soft_step_b256_edge_rows_slots48.json"
 SOFT_ROLLOUTS = Run("h100_2026-12-22_soft_rollouts256_T30_edge_rows.json", "mjx-rollout", "soft")
 SOFT_ROLLOUTS_SLOTS48 = Run("h100_2026-12-22_soft_rollouts256_T30_edge_rows_slots48.json", "mjx-rollout", "soft")
-# the best batch's rollouts, in a later call on another machine beside its own pool (SAME_CALL)
+# the best batch's rollouts, in a call of their own on another machine after its pool (SAME_CALL)
 SOFT_ROLLOUTS_1024 = Run("h100_2026-12-22_soft_rollouts1024_T30_edge_rows.json", "mjx-rollout", "soft")
 HARD = "h100_2026-12-22_hard_rollouts256_T30_steps_edge_rows.json"
 HARD_ROLLOUTS = Run(HARD, "mjx-rollout", "hard")
@@ -192,7 +193,7 @@ GPU_ROWS = (
     ("soft floor, one batched step, batch 4096", [Run(STEPS, "mjx", "soft", batch=4096)]),
     ("soft floor, 256 rollouts of T = 30 s", [SOFT_ROLLOUTS]),
     ("soft floor, 256 rollouts of T = 30 s, 48 block slots a link", [SOFT_ROLLOUTS_SLOTS48]),
-    ("soft floor, 1024 rollouts of T = 30 s (a later call)", [SOFT_ROLLOUTS_1024]),
+    ("soft floor, 1024 rollouts of T = 30 s (a call of their own)", [SOFT_ROLLOUTS_1024]),
     ("hard floor, one batched step, batch 256", [Run(HARD, "mjx", "hard", batch=256, solver="Newton")]),
     ("hard floor, one batched step, batch 1024", [Run(HARD, "mjx", "hard", batch=1024, solver="Newton")]),
     ("hard floor, 256 rollouts of T = 30 s", [HARD_ROLLOUTS]),
@@ -318,8 +319,8 @@ FAIR_POOL_FILES = (("h100_2026-12-22_soft_cpu_pool_near_robot_edge_rows.json", "
                    ("h100_2026-12-22_hard_cpu_pool_same_mjcf_edge_rows.json", "the GPU rows' call"),
                    ("h100_2026-12-22_soft_cpu_pool_near_robot_edge_rows_slots48.json", "the GPU rows' call"),
                    ("h100_2026-12-22_soft_cpu_pool_near_robot_edge_rows_b1024call.json", "the 1024 rollouts' call"),
-                   ("h100_2026-12-22_soft_cpu_pool_near_robot_exact_fused.json", "an earlier call"),
-                   ("h100_2026-12-22_hard_cpu_pool_same_mjcf_exact_fused.json", "an earlier call"),
+                   ("h100_2026-12-22_soft_cpu_pool_near_robot_exact_fused.json", "the fdee5a4 call"),
+                   ("h100_2026-12-22_hard_cpu_pool_same_mjcf_exact_fused.json", "the fdee5a4 call"),
                    ("h100_2026-12-22_soft_cpu_pool_near_robot.json", "another call"),
                    ("h100_2026-12-22_hard_cpu_pool_same_mjcf.json", "another call"))
 
@@ -352,14 +353,14 @@ def fair_pool_md() -> str:
 
 
 # The GPU against the fair pool of its own call, on one host: (floor, the call, the GPU's rollouts,
-# the pool), the tables' call first, then an earlier call on another machine (the code one commit
-# pair before: docs/performance.md's A/B table, call 6).
+# the pool): the tables' call, the 1024 rollouts' call, and the fdee5a4 call on another machine
+# (the code one commit pair before the tables': docs/performance.md's A/B table, call 6).
 SAME_CALL = (("soft", "the tables' call", SOFT_ROLLOUTS, FAIR_POOL_FILES[0][0]),
              ("hard", "the tables' call", HARD_ROLLOUTS, FAIR_POOL_FILES[1][0]),
-             ("soft", "a later call (the best batch)", SOFT_ROLLOUTS_1024, FAIR_POOL_FILES[3][0]),
-             ("soft", "an earlier call (fdee5a4)",
+             ("soft", "the 1024 rollouts' call (the best batch)", SOFT_ROLLOUTS_1024, FAIR_POOL_FILES[3][0]),
+             ("soft", "the fdee5a4 call",
               Run("h100_2026-12-22_soft_rollouts256_T30_exact_fused.json", "mjx-rollout", "soft"), FAIR_POOL_FILES[4][0]),
-             ("hard", "an earlier call (fdee5a4)",
+             ("hard", "the fdee5a4 call",
               Run("h100_2026-12-22_hard_rollouts256_T30_steps_exact_fused.json", "mjx-rollout", "hard"),
               FAIR_POOL_FILES[5][0]))
 TARGET_RATIO = 15  # issue 50: the GPU's T = 30 s rollouts/s at least 15x the fair pool's
@@ -400,7 +401,7 @@ AB_REVISIONS = (
     ("bcf21c8_servo_scatter", "bcf21c8, the servo references' qvel scattered"),
     ("bcf21c8_mass_scatter", "bcf21c8, M's robot part scattered into its lower triangle"),
     ("bcf21c8_assemble_scatter", "bcf21c8, the solve's robot-and-block vectors scattered (97c588d's step)"),
-    ("4b8f9b6", "the tables' code (97c588d's step)"),
+    ("4b8f9b6", "97c588d's step"),
     ("4b8f9b6_gram_splitk8", "4b8f9b6, the direction's two 20 x 20 products split in 8 parts"),
     ("4b8f9b6_gram_splitk16", "4b8f9b6, the same in 16 parts"),
     ("4b8f9b6_gram_mulreduce", "4b8f9b6, those products as a multiply and a sum"),

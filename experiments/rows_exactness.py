@@ -3,8 +3,9 @@
     python experiments/rows_exactness.py [--condim 3]
 
 The 15-link robot on the default soft floor after 100 scripted sidewinding steps from rest (in
-contact, sliding): its post-collision state, and from it the pyramidal rows of
-`arrow.constraint_rows` and of MJX's `make_constraint` (split into the same robot columns and
+contact, sliding): its post-collision state, and from it every constraint row (the pyramidal
+contacts and the few dozen servo and limit rows) of `arrow.constraint_rows` and of MJX's
+`make_constraint` (split into the same robot columns and
 block entries), both in float32. A second process with float64 enabled takes the same state and
 model, cast up from the float32 ones, and forms MJX's rows in float64: the reference. Prints each
 float32 version's largest and rms error against it, and how far apart the two formulas are in
