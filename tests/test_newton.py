@@ -150,13 +150,14 @@ def test_arrow_direction_equals_dense_cholesky(pressed):
     assert np.linalg.norm(dense[blocks]) > 0.1 * np.linalg.norm(dense)  # blocks take part
 
 
-@pytest.mark.parametrize("condim", [3, 4, 6])
+@pytest.mark.parametrize("condim", [3, 6])
 def test_arrow_constraint_rows_equal_mjx(pressed, condim):
     """arrow.constraint_rows (contact Jacobians over the robot's dofs and the block's one) gives
     MJX's make_constraint rows: the same efc_D, aref, pos, margin, and efc_J in the arrow split;
     and ArrowJacobian's J @ v and J.T @ f (what MJX's solver functions form during the arrow
-    solve) equal the dense efc_J's products for random v and f. Condim 4 adds the contacts'
-    torsional rows (the normal's rotational row of the frame), condim 6 also rolling friction."""
+    solve) equal the dense efc_J's products for random v and f. Condim 6 adds the contacts'
+    rotational rows (torsional and rolling friction; condim 4's torsional row alone is the same
+    code with one rotational frame row: experiments/rows_exactness.py --condim 4)."""
     sim, m, d = pressed if condim == 3 else _pressed(condim)
     dense, (ours, rows) = jax.jit(lambda m, d: (mjx.fwd_position(m, d),
                                                 smooth.fwd_position(m, d, sim.arrow)))(m, d)
