@@ -55,8 +55,9 @@ def float32_side(condim: int, path: Path) -> None:
     from snake_mjx.solver import smooth
 
     sim = _simulator(condim)
-    state = jax.tree_util.tree_map(lambda x: x[0], in_contact_state(sim, sim.model_for(sim.default_params), 1))
-    m = jax.jit(sim.pool.place)(sim.model_for(sim.default_params), state.pool)
+    mx = sim.model_for(sim.default_params)
+    state = jax.tree_util.tree_map(lambda x: x[0], in_contact_state(sim, mx, 1))
+    m = jax.jit(sim.pool.place)(mx, state.pool)
     d = jax.jit(lambda m, d: mjx.collision(m, smooth.kinematics(m, d, sim.arrow.tree)))(m, state.data)
     ours, theirs = _rows(m, d, sim.arrow)
     as_numpy = lambda t: jax.tree_util.tree_map(np.asarray, t)  # noqa: E731
